@@ -1,0 +1,1 @@
+"""Code shared by every myolink service: messages, keys, bus, runtime, recording tools."""

@@ -1,0 +1,213 @@
+"""Closed-loop round trip between two processes: plain TCP vs bare zenoh vs our bus.
+
+One run, interleaved: each period sends one ping over each transport in turn (the order rotates)
+and waits for its echo, so all three see the same machine load. Payload: a float32 sEMG-like
+block (default 8×50). TCP is the original system's transport; "zenoh" sends raw bytes through
+the same session the bus uses; "bus" adds msgspec encode/decode, header stamping and checks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import zenoh
+
+from common.bus import Bus, BusConfig
+from common.clock import now_ns
+from common.messages import Header, NDArray, Probe
+from common.stats import summary
+from common.supervisor import free_loopback_port
+
+RIG = "bench"
+PING_RAW, PONG_RAW = "bench/zenoh/ping", "bench/zenoh/pong"
+PING_BUS, PONG_BUS = "bench/bus/ping", "bench/bus/pong"
+_LEN = struct.Struct("!I")
+CC = zenoh.CongestionControl.BLOCK  # the same congestion control the bus uses for these streams
+
+
+def _recv_exact(sock: socket.socket, n: int) -> bytes:
+    buf = bytearray()
+    while len(buf) < n:
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionError("peer closed")
+        buf += chunk
+    return bytes(buf)
+
+
+def _tcp_echo_server(port: int) -> None:
+    srv = socket.socket()
+    srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    srv.bind(("127.0.0.1", port))
+    srv.listen(1)
+    conn, _ = srv.accept()
+    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    try:
+        while True:
+            (n,) = _LEN.unpack(_recv_exact(conn, 4))
+            conn.sendall(_LEN.pack(n) + _recv_exact(conn, n))
+    except (ConnectionError, OSError):
+        pass
+
+
+def echo_main(tcp_port: int, zenoh_endpoint: str) -> None:
+    """The far end: echoes on all three transports until stdin closes."""
+    threading.Thread(target=_tcp_echo_server, args=(tcp_port,), daemon=True).start()
+    with Bus(BusConfig(listen=[zenoh_endpoint]), rig=RIG, service="bench_echo") as bus:
+        raw_pong = bus.session.declare_publisher(
+            f"myolink/{RIG}/{PONG_RAW}", express=True, congestion_control=CC
+        )
+        bus.subscribe_raw(f"myolink/{RIG}/{PING_RAW}", lambda s: raw_pong.put(s.payload))
+        bus_pong = bus.publisher(PONG_BUS)
+
+        def on_ping(msg: Probe) -> None:
+            bus_pong.put(Probe(header=Header.derived_from(msg.header), payload=msg.payload))
+
+        bus.subscribe(PING_BUS, Probe, on_ping)
+        print("ready", flush=True)
+        sys.stdin.read()
+
+
+class _Waiter:
+    """Hands a reply from zenoh's callback thread to the measuring thread."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.value: int | None = None
+
+    def set(self, value: int) -> None:
+        self.value = value
+        self.event.set()
+
+    def wait(self, timeout_s: float) -> int | None:
+        ok = self.event.wait(timeout_s)
+        self.event.clear()
+        return self.value if ok else None
+
+
+def run_transport_bench(
+    n: int = 5000, rate_hz: float = 1000.0, shape: str = "8x50", warmup: int = 200
+) -> dict:
+    from tqdm import tqdm
+
+    dims = [int(x) for x in shape.lower().split("x")]
+    block = np.random.default_rng(0).standard_normal(dims).astype(np.float32)
+    tcp_port, z_port = free_loopback_port(), free_loopback_port()
+    endpoint = f"tcp/127.0.0.1:{z_port}"
+    echo = subprocess.Popen(
+        [sys.executable, "-m", "common.bench.transport", "--echo", str(tcp_port), endpoint],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        if echo.stdout.readline().strip() != "ready":
+            raise RuntimeError("echo process failed to start")
+        return _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm)
+    finally:
+        echo.stdin.close()
+        try:
+            echo.wait(5)
+        except subprocess.TimeoutExpired:
+            echo.kill()
+
+
+def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
+    timeout_s = 0.5
+    sock = socket.create_connection(("127.0.0.1", tcp_port))
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    raw_bytes = bytearray(block.tobytes())
+    with Bus(
+        BusConfig(listen=["tcp/127.0.0.1:0"], connect=[endpoint]), rig=RIG, service="bench_client"
+    ) as bus:
+        raw_wait, bus_wait = _Waiter(), _Waiter()
+        raw_ping = bus.session.declare_publisher(
+            f"myolink/{RIG}/{PING_RAW}", express=True, congestion_control=CC
+        )
+        bus.subscribe_raw(
+            f"myolink/{RIG}/{PONG_RAW}", lambda s: raw_wait.set(int.from_bytes(s.payload.to_bytes()[:8]))
+        )
+        bus_ping = bus.publisher(PING_BUS)
+        bus.subscribe(PONG_BUS, Probe, lambda m: bus_wait.set(m.header.origin[0].seq))
+        payload = NDArray.from_numpy(block)
+
+        def tcp(i: int) -> bool:
+            raw_bytes[:8] = i.to_bytes(8)
+            sock.sendall(_LEN.pack(len(raw_bytes)) + raw_bytes)
+            (m,) = _LEN.unpack(_recv_exact(sock, 4))
+            return int.from_bytes(_recv_exact(sock, m)[:8]) == i
+
+        def zen(i: int) -> bool:
+            raw_bytes[:8] = i.to_bytes(8)
+            raw_ping.put(bytes(raw_bytes))
+            return raw_wait.wait(timeout_s) == i
+
+        seq = {"bus": 0}
+
+        def bus_rt(i: int) -> bool:
+            expected = seq["bus"]
+            seq["bus"] += 1
+            bus_ping.put(Probe(header=Header(stamp_ns=now_ns()), payload=payload))
+            return bus_wait.wait(timeout_s) == expected
+
+        transports = {"tcp": tcp, "zenoh": zen, "bus": bus_rt}
+        # routes take a moment to form: ping each until the first echo comes back
+        deadline = time.monotonic() + 15
+        for fn in (zen, bus_rt):
+            while not fn(0) and time.monotonic() < deadline:
+                pass
+        rtts: dict[str, list[float]] = {k: [] for k in transports}
+        lost = dict.fromkeys(transports, 0)
+        names = list(transports)
+        period = 1.0 / rate_hz
+        next_t = time.perf_counter()
+        for i in tqdm(range(warmup + n), desc="round trips", unit="rt", mininterval=1.0, file=sys.stderr):
+            order = names[i % 3 :] + names[: i % 3]
+            for name in order:
+                t0 = time.perf_counter_ns()
+                ok = transports[name](i + 1)
+                dt = (time.perf_counter_ns() - t0) / 1e3
+                if i >= warmup:
+                    if ok:
+                        rtts[name].append(dt)
+                    else:
+                        lost[name] += 1
+                # a lost reply may still arrive later: drain it so the next wait is clean
+                raw_wait.event.clear()
+                bus_wait.event.clear()
+            next_t += period
+            delay = next_t - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_t = time.perf_counter()
+    sock.close()
+    out: dict = {}
+    for name in names:
+        s = summary(rtts[name], "us")
+        s["lost"] = lost[name]
+        out[name] = s
+    out["ratio_bus_vs_zenoh_p50"] = round(out["bus"]["p50_us"] / out["zenoh"]["p50_us"], 4)
+    out["ratio_bus_vs_tcp_p50"] = round(out["bus"]["p50_us"] / out["tcp"]["p50_us"], 4)
+    out["config"] = {
+        "n": n,
+        "rate_hz": rate_hz,
+        "payload": list(block.shape),
+        "dtype": "float32",
+        "interleaved": True,
+    }
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--echo", nargs=2, metavar=("TCP_PORT", "ZENOH_ENDPOINT"), required=True)
+    a = ap.parse_args()
+    echo_main(int(a.echo[0]), a.echo[1])

@@ -1,0 +1,293 @@
+"""The typed bus over Eclipse Zenoh: the only place that opens sessions, encodes and decodes.
+
+A publisher numbers and stamps what it sends; a subscriber decodes against the stream's declared
+type, checks content, and counts and drops whatever is bad, so a malformed payload never reaches
+a handler and never crashes a service (DESIGN §5).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import json
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, Generic, Literal, TypeVar
+
+import msgspec
+import zenoh
+
+from common import keys
+from common.clock import now_ns
+from common.health import BurstLog, Counters
+from common.messages import OPEN_HOP, BadMessage, Hop, Message, Origin, encode
+
+log = logging.getLogger("myolink.bus")
+M = TypeVar("M", bound=Message)
+
+DEFAULT_MAX_FUTURE_NS = 200_000_000  # a stamp more than 200 ms ahead of our clock is rejected
+
+
+class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """How a service joins the zenoh network (DESIGN §5: explicit endpoints, no multicast)."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    listen: list[str] = msgspec.field(default_factory=lambda: ["tcp/127.0.0.1:0"])
+    connect: list[str] = []
+    lease_ms: int = 1000  # a frozen peer is noticed within about this long
+    lowlatency: bool = False  # zenoh's low-latency transport: ~20 % lower p50, but no QoS/priorities
+    max_future_ns: int = DEFAULT_MAX_FUTURE_NS
+    zenoh_config_file: str = ""  # a zenoh json5 file applied first (TLS, auth, ACL)
+    zenoh_overrides: dict[str, Any] = {}  # zenoh config path -> value, applied last
+
+
+def zenoh_config(cfg: BusConfig) -> zenoh.Config:
+    conf = zenoh.Config.from_file(cfg.zenoh_config_file) if cfg.zenoh_config_file else zenoh.Config()
+    conf.insert_json5("mode", json.dumps(cfg.mode))
+    if cfg.listen:
+        conf.insert_json5("listen/endpoints", json.dumps(cfg.listen))
+    if cfg.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(cfg.connect))
+    conf.insert_json5("scouting/multicast/enabled", "false")  # it would leave the machine
+    conf.insert_json5("timestamping/enabled", "true")
+    conf.insert_json5("transport/link/tx/lease", str(int(cfg.lease_ms)))
+    if cfg.lowlatency:
+        conf.insert_json5("transport/unicast/lowlatency", "true")
+        conf.insert_json5("transport/unicast/qos/enabled", "false")
+    for path, value in cfg.zenoh_overrides.items():
+        conf.insert_json5(path, json.dumps(value))
+    return conf
+
+
+class Publisher(Generic[M]):
+    """Publishes one stream; numbers messages, closes the sender's hop and seeds the origin."""
+
+    def __init__(self, bus: Bus, stream: str, z: zenoh.Publisher) -> None:
+        self.stream = stream
+        self.key = keys.key(bus.rig, stream)
+        self._bus = bus
+        self._z = z
+        self._seq = 0
+
+    def put(self, msg: M) -> None:
+        h = msg.header
+        h.seq = self._seq
+        self._seq += 1
+        send = now_ns()
+        if h.stamp_ns == 0:
+            h.stamp_ns = send
+        if h.hops and h.hops[-1].send_ns == OPEN_HOP:
+            h.hops[-1].send_ns = send
+        else:  # a source: its "receive" is the moment the data was measured
+            h.hops.append(Hop(self._bus.service, h.stamp_ns, send))
+        if not h.origin:
+            h.origin = [Origin(self.stream, h.seq, h.stamp_ns)]
+        self.put_encoded(encode(msg))
+
+    def wait_matched(self, timeout_s: float) -> bool:
+        """Block until some subscriber matches this key (or timeout); True if one does.
+
+        A source that starts before its consumers would otherwise publish into the void."""
+        deadline = now_ns() + int(timeout_s * 1e9)
+        while not self._z.matching_status.matching:
+            if now_ns() >= deadline:
+                return False
+            time.sleep(0.005)
+        return True
+
+    def put_encoded(self, payload: bytes) -> None:
+        """Send an already-encoded message unchanged (replay, benchmarks)."""
+        self._z.put(payload)
+        self._bus.counters.add("published")
+
+
+class Subscription(Generic[M]):
+    """One typed subscription: a callback handler, or a bounded queue the service loop drains."""
+
+    def __init__(
+        self,
+        bus: Bus,
+        stream: str,
+        msg_type: type[M],
+        handler: Callable[[M], None] | None,
+        queue_size: int,
+        trace: bool,
+    ) -> None:
+        self.stream = stream
+        self.key = keys.key(bus.rig, stream)
+        self._bus = bus
+        self._decoder = msgspec.msgpack.Decoder(msg_type)
+        self._check = msg_type.check if msg_type.check is not Message.check else None
+        self._handler = handler
+        self._queue: collections.deque[M] = collections.deque(maxlen=queue_size)
+        self._trace = trace
+        self.last_recv_ns: int | None = None
+        self.latest: M | None = None
+        self._z = bus.session.declare_subscriber(self.key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        bus = self._bus
+        recv = now_ns()
+        bus.counters.add("received")
+        try:
+            msg = self._decoder.decode(sample.payload.to_bytes())
+            if self._check is not None:
+                self._check(msg)
+        except (msgspec.DecodeError, msgspec.ValidationError) as e:
+            bus.reject("decode", str(sample.key_expr), e)
+            return
+        except (BadMessage, ValueError, TypeError) as e:
+            bus.reject("invalid", str(sample.key_expr), e)
+            return
+        if msg.header.stamp_ns > recv + bus.config.max_future_ns:
+            bus.reject("future", str(sample.key_expr), f"stamp {msg.header.stamp_ns - recv} ns in the future")
+            return
+        if self._trace:
+            msg.header.hops.append(Hop(bus.service, recv))
+        self.last_recv_ns = recv
+        self.latest = msg
+        if self._handler is None:
+            if len(self._queue) == self._queue.maxlen:
+                bus.counters.add("dropped_queue")
+            self._queue.append(msg)
+            return
+        try:
+            self._handler(msg)
+        except Exception as e:  # a handler bug must not kill zenoh's thread or the service
+            bus.counters.add("handler_errors")
+            bus.burst_log.warning(f"handler:{self.stream}", f"handler for {self.stream} failed: {e!r}")
+
+    @property
+    def depth(self) -> int:
+        return len(self._queue)
+
+    def drain(self) -> list[M]:
+        out = []
+        while self._queue:
+            out.append(self._queue.popleft())
+        return out
+
+    def age_ns(self, now: int | None = None) -> int | None:
+        """How long since the last good message, or None if none arrived yet."""
+        if self.last_recv_ns is None:
+            return None
+        return (now_ns() if now is None else now) - self.last_recv_ns
+
+    def undeclare(self) -> None:
+        self._z.undeclare()
+
+
+class Bus:
+    """A zenoh session for one service of one rig. Use as a context manager: it always closes."""
+
+    def __init__(self, config: BusConfig, *, rig: str, service: str) -> None:
+        self.config = config
+        self.rig = keys.check_chunk(rig)
+        self.service = keys.check_chunk(service, "service")
+        self.counters = Counters()
+        self.burst_log = BurstLog(log)
+        self._subscriptions: list[Subscription] = []
+        self._declared: list[Any] = []
+        self._lock = threading.Lock()
+        self.session = zenoh.open(zenoh_config(config))
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        with self._lock:
+            if self.session.is_closed():
+                return
+            try:
+                for entity in reversed(self._declared):
+                    with contextlib.suppress(zenoh.ZError):
+                        entity.undeclare()
+            finally:
+                self.session.close()  # an open session hangs the process at exit
+
+    def reject(self, reason: str, key: str, error: object) -> None:
+        self.counters.add(f"rejected.{reason}")
+        self.burst_log.warning(f"reject:{reason}:{key}", f"rejected a message on {key} ({reason}): {error}")
+
+    # -- streams -------------------------------------------------------------------------------
+    def publisher(self, stream: str, *, reliable: bool = True, express: bool = True) -> Publisher:
+        """`reliable` blocks on congestion instead of dropping (DESIGN §5: control and recording).
+
+        Best-effort (drop on congestion) is a per-stream choice for data where the newest sample
+        is all that matters; stalls then lose bursts of ~20 samples at 1 kHz.
+        """
+        cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
+        z = self.session.declare_publisher(keys.key(self.rig, stream), congestion_control=cc, express=express)
+        self._declared.append(z)
+        return Publisher(self, stream, z)
+
+    def subscribe(
+        self,
+        stream: str,
+        msg_type: type[M],
+        handler: Callable[[M], None] | None = None,
+        *,
+        queue_size: int = 1000,
+        trace: bool = True,
+    ) -> Subscription[M]:
+        sub = Subscription(self, stream, msg_type, handler, queue_size, trace)
+        self._declared.append(sub)
+        return sub
+
+    def subscribe_raw(self, key_expr: str, handler: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
+        """Undecoded samples on any key expression (the recorder, the benchmark)."""
+        z = self.session.declare_subscriber(key_expr, handler)
+        self._declared.append(z)
+        return z
+
+    # -- control ---------------------------------------------------------------------------------
+    def serve(self, stream: str, handler: Callable[[dict], dict]) -> None:
+        """A queryable on `stream` taking and answering JSON (ctl/<service>/<verb>)."""
+        key = keys.key(self.rig, stream)
+
+        def on_query(query: zenoh.Query) -> None:
+            try:
+                raw = query.payload.to_bytes() if query.payload is not None else b""
+                request = json.loads(raw) if raw else {}
+                answer = handler(request)
+                query.reply(key, json.dumps(answer))
+            except Exception as e:
+                self.counters.add("ctl_errors")
+                query.reply_err(json.dumps({"error": f"{type(e).__name__}: {e}"}))
+
+        self._declared.append(self.session.declare_queryable(key, on_query))
+
+    def ask(self, stream: str, request: dict | None = None, timeout_s: float = 5.0) -> list[dict]:
+        """Query a ctl endpoint; each answering service gives one dict (errors as {'error': ...})."""
+        answers = []
+        replies = self.session.get(
+            keys.key(self.rig, stream), payload=json.dumps(request or {}), timeout=timeout_s
+        )
+        for reply in replies:
+            if reply.ok is not None:
+                answers.append(json.loads(reply.ok.payload.to_bytes()))
+            else:
+                answers.append(json.loads(reply.err.payload.to_bytes()))
+        return answers
+
+    # -- liveliness ------------------------------------------------------------------------------
+    def declare_alive(self) -> None:
+        self._declared.append(
+            self.session.liveliness().declare_token(keys.key(self.rig, keys.alive(self.service)))
+        )
+
+    def watch_alive(self, on_change: Callable[[str, bool, int], None]) -> None:
+        """Call on_change(service, alive, stamp_ns) as liveliness tokens of this rig come and go."""
+        prefix = keys.key(self.rig, "alive/")
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            service = str(sample.key_expr)[len(prefix) :]
+            on_change(service, sample.kind == zenoh.SampleKind.PUT, now_ns())
+
+        z = self.session.liveliness().declare_subscriber(prefix + "*", on_sample, history=True)
+        self._declared.append(z)

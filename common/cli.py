@@ -1,0 +1,287 @@
+"""The `myolink` command. Every subcommand shares the zenoh flags of zenoh-python's examples.
+
+Heavy modules (scipy, matplotlib, mujoco, torch) are imported inside the subcommand that needs
+them, so `myolink --help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+from common.config import ConfigError, load_tree
+
+DEFAULT_SYSTEM_CONFIG = Path(__file__).resolve().parent.parent / "deploy" / "embedded.toml"
+
+
+def add_bus_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("configuration and zenoh")
+    g.add_argument("--config", "-c", help="TOML config file (system file with one section per service)")
+    g.add_argument(
+        "--rig", help="rig name: the <rig> in myolink/<rig>/... (default from config or 'default')"
+    )
+    g.add_argument("--mode", choices=["peer", "client", "router"], help="zenoh session mode")
+    g.add_argument("--connect", "-e", action="append", default=[], help="zenoh endpoint to connect to")
+    g.add_argument("--listen", "-l", action="append", default=[], help="zenoh endpoint to listen on")
+    g.add_argument(
+        "--set", "-s", action="append", default=[], metavar="PATH=VALUE", help="override a config value"
+    )
+    g.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING")
+
+
+def overrides_from(args: argparse.Namespace) -> list[str]:
+    out = list(args.set)
+    if args.rig:
+        out.append(f'rig="{args.rig}"')
+    if args.mode:
+        out.append(f'bus.mode="{args.mode}"')
+    if args.connect:
+        out.append("bus.connect=" + json.dumps(args.connect))
+    if args.listen:
+        out.append("bus.listen=" + json.dumps(args.listen))
+    return out
+
+
+def tree_from(args: argparse.Namespace, extra: list[str] = ()) -> dict:
+    return load_tree(args.config, [*overrides_from(args), *extra])
+
+
+def stop_after(seconds: float) -> None:
+    """End a `run` after `seconds` by raising SIGTERM in this process (the normal shutdown path)."""
+    import os
+    import signal
+
+    if seconds > 0:
+        threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGTERM)).start()
+
+
+# -- subcommands -------------------------------------------------------------------------------------
+def cmd_run(args: argparse.Namespace) -> int:
+    import services
+    from common.service import run_service
+
+    cls = services.load(args.service)
+    tree = tree_from(args)
+    stop_after(args.duration)
+    run_service(cls, tree, source=args.config or "defaults")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    extra = [f'recorder.out="{args.out}"'] if args.out else []
+    if args.key:
+        extra.append(f'recorder.key_expr="{args.key}"')
+    args.service = "recorder"
+    args.set = [*args.set, *extra]
+    return cmd_run(args)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    args.set = [*args.set, f"replay.file={json.dumps(args.file)}", f"replay.speed={args.speed}"]
+    if args.loop:
+        args.set.append("replay.loop=true")
+    if args.no_restamp:
+        args.set.append("replay.restamp=false")
+    args.service = "replay"
+    return cmd_run(args)
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from common.supervisor import run_up
+
+    config = args.config or str(DEFAULT_SYSTEM_CONFIG)
+    args.config = config
+    overrides = overrides_from(args)
+    if args.services:
+        overrides.append("up.services=" + json.dumps(args.services.split(",")))
+    tree = load_tree(config, overrides)
+    summary = run_up(
+        tree,
+        config,
+        overrides,
+        duration_s=args.duration,
+        events_path=args.events,
+        progress=not args.no_progress,
+    )
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print_up_summary(summary)
+    failed = [n for n, s in summary["services"].items() if any(rc not in (0, -15) for rc in s["exit_codes"])]
+    return 1 if failed else 0
+
+
+def print_up_summary(summary: dict) -> None:
+    print(f"rig {summary['rig']}: ran {summary['duration_s']:.1f} s, files in {summary['run_dir']}")
+    for name, s in summary["services"].items():
+        c = s["counters"]
+        print(
+            f"  {name:<14} {s['status']:<9} restarts {s['restarts']}  published {c.get('published', 0):>8}"
+            f"  received {c.get('received', 0):>8}  rejected {sum(v for k, v in c.items() if k.startswith('rejected')):>5}"
+            f"  overruns {c.get('overruns', 0)}"
+        )
+    if summary.get("recording"):
+        print(f"  recording: {summary['recording']}  (myolink latency {summary['recording']})")
+
+
+def cmd_mcap_verify(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from common.mcap_io import verify
+
+    rep = verify(args.file)
+    if args.json:
+        print(json.dumps(dataclasses.asdict(rep) | {"lost": rep.lost}, indent=2))
+    else:
+        state = "complete" if rep.complete else f"INCOMPLETE ({rep.error})"
+        print(f"{rep.path}: {rep.messages} messages, {len(rep.channels)} channels, {state}, lost {rep.lost}")
+        for key, st in sorted(rep.channels.items()):
+            print(
+                f"  {key:<48} {st.count:>8}  seq {st.first_seq}..{st.last_seq}  lost {st.lost}  dup {st.duplicates}"
+            )
+    return 0 if rep.complete and rep.lost == 0 else 1
+
+
+def cmd_latency(args: argparse.Namespace) -> int:
+    from common.latency import analyse, format_table, save_histogram
+
+    result = analyse(args.file)
+    png = Path(args.plot) if args.plot else Path(args.file).with_suffix(".latency.png")
+    save_histogram(result, png)
+    result["plot"] = str(png)
+    print(json.dumps(result, indent=2) if args.json else format_table(result))
+    return 0
+
+
+def cmd_bench_transport(args: argparse.Namespace) -> int:
+    from common.bench.transport import run_transport_bench
+
+    result = run_transport_bench(n=args.n, rate_hz=args.rate, shape=args.payload, warmup=args.warmup)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for name in ("tcp", "zenoh", "bus"):
+            r = result[name]
+            print(
+                f"{name:<6} p50 {r['p50_us']:8.1f} µs  p90 {r['p90_us']:8.1f}  p99 {r['p99_us']:8.1f}  n {r['n']} lost {r['lost']}"
+            )
+        print(
+            f"bus/zenoh p50 {result['ratio_bus_vs_zenoh_p50']:.3f}   bus/tcp p50 {result['ratio_bus_vs_tcp_p50']:.3f}"
+        )
+    return 0
+
+
+def cmd_ctl(args: argparse.Namespace) -> int:
+    from common import keys
+    from common.bus import Bus, BusConfig
+    from common.config import section
+
+    tree = tree_from(args)
+    request = json.loads(args.request) if args.request else {}
+    with Bus(section(tree, "bus", BusConfig), rig=str(tree.get("rig", "default")), service="ctl") as bus:
+        answers = bus.ask(keys.ctl(args.service, args.verb), request, timeout_s=args.timeout)
+    print(json.dumps(answers, indent=2))
+    return 0 if answers and not any("error" in a for a in answers) else 1
+
+
+def cmd_services(_args: argparse.Namespace) -> int:
+    import services
+
+    for name in sorted(services.SERVICES):
+        print(name)
+    return 0
+
+
+# -- parser ----------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="myolink", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add(name: str, func: Callable, help_text: str, parent=sub) -> argparse.ArgumentParser:
+        p = parent.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(func=func)
+        add_bus_flags(p)
+        return p
+
+    p = add("run", cmd_run, "run one service")
+    p.add_argument("service")
+    p.add_argument(
+        "--duration", type=float, default=0.0, help="stop after this many seconds (0 = run until signalled)"
+    )
+
+    p = add("up", cmd_up, "start the whole system on this machine, one process per service")
+    p.add_argument("--duration", type=float, default=0.0, help="seconds to run (0 = until Ctrl-C)")
+    p.add_argument("--services", help="comma-separated services to start (default: [up] services)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--events", default="", help="append supervisor events to this JSONL file as they happen")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = add("record", cmd_record, "record every myolink/** message into an MCAP file")
+    p.add_argument("--out", "-o", help="output file ({time} and {rig} are filled in)")
+    p.add_argument("--key", help="key expression to record (default myolink/**)")
+    p.add_argument("--duration", type=float, default=0.0)
+
+    p = add("replay", cmd_replay, "republish an MCAP recording on its original keys")
+    p.add_argument("file")
+    p.add_argument("--speed", type=float, default=1.0)
+    p.add_argument("--loop", action="store_true")
+    p.add_argument("--no-restamp", action="store_true", help="keep the recorded header stamps")
+    p.add_argument("--duration", type=float, default=0.0)
+
+    mcap = sub.add_parser("mcap", help="MCAP file tools").add_subparsers(dest="mcap_command", required=True)
+    p = mcap.add_parser("verify", help="check CRCs, completeness and sequence numbers")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_mcap_verify)
+
+    p = sub.add_parser("latency", help="per-hop and end-to-end latency of a recording")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", help="histogram PNG (default: FILE.latency.png)")
+    p.set_defaults(func=cmd_latency)
+
+    bench = sub.add_parser("bench", help="benchmarks that print figures").add_subparsers(
+        dest="bench", required=True
+    )
+    p = bench.add_parser("transport", help="round trip: plain TCP vs bare zenoh vs our bus")
+    p.add_argument("--n", type=int, default=5000, help="round trips per transport")
+    p.add_argument("--rate", type=float, default=1000.0, help="round trips per second")
+    p.add_argument("--payload", default="8x50", help="float32 block shape, e.g. 8x50")
+    p.add_argument("--warmup", type=int, default=200)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_transport)
+
+    p = add("ctl", cmd_ctl, "ask a service's control endpoint: myolink ctl SERVICE VERB [JSON]")
+    p.add_argument("service")
+    p.add_argument("verb")
+    p.add_argument("request", nargs="?")
+    p.add_argument("--timeout", type=float, default=3.0)
+
+    p = sub.add_parser("services", help="list the services")
+    p.set_defaults(func=cmd_services)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=getattr(args, "log_level", "INFO").upper(),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    try:
+        return args.func(args)
+    except ConfigError as e:
+        print(f"myolink: configuration error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

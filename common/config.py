@@ -1,0 +1,89 @@
+"""One config loader: a TOML file, then environment, then command-line overrides.
+
+A system file holds `rig`, `[bus]`, `[up]` and one section per service; `myolink run X` takes
+`rig`, `bus` and section `[X]`. Overrides use dotted paths: `--set acquisition.block_size=5`,
+or `MYOLINK__ACQUISITION__BLOCK_SIZE=5` in the environment. Values are TOML (`[1, 2]`, `true`,
+`"text"`); anything that is not valid TOML is taken as a string.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import msgspec
+
+T = TypeVar("T")
+ENV_PREFIX = "MYOLINK__"
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def parse_value(text: str) -> Any:
+    try:
+        return msgspec.toml.decode(f"v = {text}".encode())["v"]
+    except msgspec.DecodeError:
+        return text
+
+
+def set_path(tree: dict, dotted: str, value: Any) -> None:
+    parts = [p for p in dotted.split(".") if p]
+    if not parts:
+        raise ConfigError(f"empty override path in {dotted!r}")
+    node = tree
+    for p in parts[:-1]:
+        child = node.setdefault(p, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"cannot set {dotted}: {p} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    if "=" not in item:
+        raise ConfigError(f"override {item!r} must look like path.to.key=value")
+    path, _, text = item.partition("=")
+    return path.strip(), parse_value(text.strip())
+
+
+def load_tree(
+    path: str | Path | None,
+    overrides: Sequence[str] = (),
+    environ: Mapping[str, str] | None = None,
+) -> dict:
+    """The merged config tree as plain dicts (file < environment < overrides)."""
+    tree: dict = {}
+    if path:
+        p = Path(path)
+        try:
+            tree = msgspec.toml.decode(p.read_bytes())
+        except FileNotFoundError:
+            raise ConfigError(f"config file {p} does not exist") from None
+        except msgspec.DecodeError as e:
+            raise ConfigError(f"config file {p} is not valid TOML: {e}") from None
+    env = os.environ if environ is None else environ
+    for name, text in sorted(env.items()):
+        if name.startswith(ENV_PREFIX):
+            dotted = name[len(ENV_PREFIX) :].lower().replace("__", ".")
+            set_path(tree, dotted, parse_value(text))
+    for item in overrides:
+        set_path(tree, *parse_override(item))
+    return tree
+
+
+def section(tree: dict, name: str, struct: type[T], source: str = "config") -> T:
+    """Convert `tree[name]` (missing = all defaults) into `struct`, with a readable error."""
+    raw = tree.get(name, {})
+    try:
+        return msgspec.convert(raw, struct)
+    except msgspec.ValidationError as e:
+        where = str(e).replace("$", f"[{name}]", 1) if "$" in str(e) else f"{e} (in [{name}])"
+        raise ConfigError(f"{source}: {where}") from None
+
+
+def to_toml_dict(obj: msgspec.Struct) -> dict:
+    return msgspec.to_builtins(obj)

@@ -1,0 +1,111 @@
+"""Per-hop and end-to-end latency from the header traces in a recording (DESIGN §4).
+
+For every recorded message: end to end = recorder receive time − oldest origin stamp; each hop
+splits into transport (its receive − the previous hop's send) and processing (its send − its
+receive). All stamps are CLOCK_MONOTONIC of one host; across hosts they need the offset estimate.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from common import keys
+from common.mcap_io import McapReader
+from common.messages import Header
+from common.stats import summary
+
+SKIP_PREFIXES = ("health/",)
+
+
+class _HeaderOnly(msgspec.Struct):
+    header: Header = msgspec.field(default_factory=Header)
+
+
+_decoder = msgspec.json.Decoder(_HeaderOnly)
+
+
+def analyse(path: str | Path) -> dict[str, Any]:
+    reader = McapReader(path)
+    e2e: dict[str, list[float]] = defaultdict(list)
+    to_rec: dict[str, list[float]] = defaultdict(list)
+    hop_names: dict[str, list[str]] = {}
+    transport: dict[tuple[str, int], list[float]] = defaultdict(list)
+    processing: dict[tuple[str, int], list[float]] = defaultdict(list)
+    for m in reader.messages():
+        _, stream = keys.stream_of(m.key)
+        if stream.startswith(SKIP_PREFIXES):
+            continue
+        h = _decoder.decode(m.data).header
+        if not h.hops:
+            continue
+        recv = m.log_time_ns - reader.report.wall_minus_monotonic_ns
+        oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns)
+        e2e[stream].append((recv - oldest) / 1e6)
+        to_rec[stream].append((recv - h.hops[-1].send_ns) / 1e6)
+        hop_names.setdefault(stream, [hop.service for hop in h.hops])
+        for i, hop in enumerate(h.hops):
+            if i > 0:
+                transport[(stream, i)].append((hop.recv_ns - h.hops[i - 1].send_ns) / 1e6)
+            if hop.send_ns >= 0:
+                processing[(stream, i)].append((hop.send_ns - hop.recv_ns) / 1e6)
+    streams = {}
+    for stream, names in sorted(hop_names.items()):
+        hops = []
+        for i, name in enumerate(names):
+            entry: dict[str, Any] = {"service": name}
+            if i > 0:
+                entry["transport_ms"] = summary(transport[(stream, i)])
+            entry["processing_ms"] = summary(processing[(stream, i)])
+            hops.append(entry)
+        streams[stream] = {
+            "end_to_end_ms": summary(e2e[stream]),
+            "to_recorder_ms": summary(to_rec[stream]),
+            "hops": hops,
+        }
+    return {
+        "file": str(path),
+        "clock": "CLOCK_MONOTONIC of one host (stamps from other hosts need the offset estimate)",
+        "complete": reader.report.complete,
+        "streams": streams,
+        "_samples": {s: e2e[s] for s in streams},
+    }
+
+
+def format_table(result: dict[str, Any]) -> str:
+    lines = [
+        f"{result['file']}  ({result['clock']})",
+        f"{'stream / hop':<44}{'p50':>9}{'p90':>9}{'p99':>9}{'max':>9}  ms",
+    ]
+
+    def row(label: str, st: dict) -> None:
+        if st.get("n"):
+            lines.append(
+                f"{label:<44}{st['p50']:>9.3f}{st['p90']:>9.3f}{st['p99']:>9.3f}{st['max']:>9.3f}  n={st['n']}"
+            )
+
+    for stream, s in result["streams"].items():
+        row(f"{stream}  end to end", s["end_to_end_ms"])
+        for hop in s["hops"]:
+            if "transport_ms" in hop:
+                row(f"  → {hop['service']} transport", hop["transport_ms"])
+            row(f"  {hop['service']} processing", hop["processing_ms"])
+        row("  → recorder transport", s["to_recorder_ms"])
+    return "\n".join(lines)
+
+
+def save_histogram(result: dict[str, Any], path: str | Path) -> Path:
+    from common.plots import figure, save
+
+    samples = result.pop("_samples", {})
+    n = max(len(samples), 1)
+    fig, axes = figure(n, 1, size=(8, 2.6 * n))
+    for ax, (stream, values) in zip(axes[:, 0], samples.items(), strict=False):
+        ax.hist(values, bins=80, color="#3b6ea5")
+        ax.set_title(f"{stream}: end-to-end latency (recorder receive − origin stamp)")
+        ax.set_xlabel("ms")
+        ax.set_ylabel("messages")
+    return save(fig, path)

@@ -1,0 +1,79 @@
+"""Every myolink message type, and the codec shared by bus, recorder and replay.
+
+Messages are tagged Structs (`"type": "<ClassName>"`), so one decoder reads any of them; a stream
+still declares the one type it carries, and the bus rejects anything else.
+"""
+
+from __future__ import annotations
+
+from typing import Union
+
+import msgspec
+
+from common.messages.base import BadMessage, Message
+from common.messages.header import OPEN_HOP, Header, Hop, NDArray, Origin
+from common.messages.intent import GESTURES, HandIntent, JointTarget
+from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
+from common.messages.system import Health, Probe
+from common.messages.truth import ArmTruth, HandTruth
+
+ALL_TYPES: tuple[type[Message], ...] = (
+    EmgBlock,
+    ImuSample,
+    ArmTruth,
+    HandTruth,
+    JointTarget,
+    HandIntent,
+    Health,
+    Probe,
+)
+AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
+TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
+
+_encoder = msgspec.msgpack.Encoder()
+any_decoder = msgspec.msgpack.Decoder(AnyMessage)
+
+
+def encode(msg: Message) -> bytes:
+    return _encoder.encode(msg)
+
+
+def json_schema(msg_type: type[Message]) -> dict:
+    """JSON Schema with the message itself at top level (`"type": "object"`), as Foxglove wants."""
+    schema = msgspec.json.schema(msg_type)
+    ref = schema.pop("$ref", None)
+    defs = schema.get("$defs", {})
+    if ref:
+        name = ref.rsplit("/", 1)[-1]
+        top = dict(defs.pop(name))
+        if defs:
+            top["$defs"] = defs
+        return top
+    return schema
+
+
+__all__ = [
+    "ALL_TYPES",
+    "GESTURES",
+    "OPEN_HOP",
+    "SEGMENTS",
+    "TYPES_BY_NAME",
+    "AnyMessage",
+    "ArmTruth",
+    "BadMessage",
+    "EmgBlock",
+    "HandIntent",
+    "HandTruth",
+    "Header",
+    "Health",
+    "Hop",
+    "ImuSample",
+    "JointTarget",
+    "Message",
+    "NDArray",
+    "Origin",
+    "Probe",
+    "any_decoder",
+    "encode",
+    "json_schema",
+]

@@ -1,0 +1,23 @@
+"""Service health and the transport benchmark's probe."""
+
+from __future__ import annotations
+
+from common.messages.base import Message
+from common.messages.header import NDArray
+
+
+class Health(Message):
+    """Counters of one service, published on `health/<service>` about twice a second."""
+
+    service: str
+    status: str  # "ok" | "degraded" | "stopping"
+    uptime_s: float = 0.0
+    counters: dict[str, int] = {}  # received, published, rejected, late, overruns, dropped_queue, ...
+    gauges: dict[str, float] = {}  # achieved rates, jitter, queue depth
+    notes: list[str] = []
+
+
+class Probe(Message):
+    """Payload of the transport benchmark and of synthetic load tests."""
+
+    payload: NDArray

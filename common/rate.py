@@ -1,0 +1,52 @@
+"""A fixed-rate loop that keeps to an absolute schedule and counts overruns."""
+
+from __future__ import annotations
+
+import time
+
+from common.clock import now_ns
+
+
+class RateLoop:
+    """Deadlines are start + k·period, so small sleep errors never accumulate into drift.
+
+    When a step runs past the next deadline the missed ticks are skipped (no burst of catch-up
+    steps) and counted as overruns; sources that must emit an exact sample count compute it from
+    elapsed time instead of counting ticks.
+    """
+
+    def __init__(self, rate_hz: float) -> None:
+        if rate_hz <= 0:
+            raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+        self.period_ns = round(1e9 / rate_hz)
+        self.start_ns = now_ns()
+        self.tick = 0
+        self.overruns = 0
+        self.late_ns_max = 0
+        self._jitter_sum_ns = 0
+
+    @property
+    def next_deadline_ns(self) -> int:
+        return self.start_ns + (self.tick + 1) * self.period_ns
+
+    def sleep(self) -> int:
+        """Wait for the next deadline; return the number of ticks skipped (0 when on time)."""
+        deadline = self.next_deadline_ns
+        now = now_ns()
+        skipped = 0
+        if now > deadline:
+            skipped = (now - deadline) // self.period_ns
+            self.overruns += 1
+            self.tick += skipped
+            deadline = self.next_deadline_ns
+        else:
+            time.sleep((deadline - now) / 1e9)
+        late = now_ns() - deadline
+        if late > 0:
+            self.late_ns_max = max(self.late_ns_max, late)
+            self._jitter_sum_ns += late
+        self.tick += 1
+        return skipped
+
+    def mean_late_us(self) -> float:
+        return self._jitter_sum_ns / max(self.tick, 1) / 1e3

@@ -1,0 +1,138 @@
+"""The one life cycle every service shares (DESIGN §5).
+
+config → bus session → liveliness token → start() → fixed-rate step() loop with a health
+publisher → stop() → session closed, also on SIGTERM/SIGINT. A service subclass only declares
+its streams in start() and does its work in step(); algorithms live in pure modules beside it.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+import time
+from typing import Any, ClassVar, Generic, TypeVar
+
+import msgspec
+
+from common import keys
+from common.bus import Bus, BusConfig
+from common.clock import now_ns
+from common.config import section
+from common.messages import Health
+from common.rate import RateLoop
+
+HEALTH_PERIOD_NS = 500_000_000
+
+
+class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """Fields every service config has; each service's Config subclasses it."""
+
+    rate_hz: float = 100.0
+
+
+C = TypeVar("C", bound=ServiceConfig)
+
+
+class Service(Generic[C]):
+    name: ClassVar[str]
+    config_type: ClassVar[type[ServiceConfig]] = ServiceConfig
+
+    def __init__(self, config: C, bus: Bus) -> None:
+        self.config = config
+        self.bus = bus
+        self.log = logging.getLogger(f"myolink.{self.name}")
+        self.finished = False  # a service with a natural end (replay) sets this to stop its loop
+
+    def start(self) -> None:
+        """Declare publishers, subscribers and ctl endpoints."""
+
+    def step(self, now_ns: int) -> None:
+        """One tick of the fixed-rate loop."""
+
+    def stop(self) -> None:
+        """Release resources; the bus is still open."""
+
+    def status(self) -> str:
+        """'ok', or 'degraded' when inputs are stale or a sensor looks broken."""
+        return "ok"
+
+    def gauges(self) -> dict[str, float]:
+        return {}
+
+    def notes(self) -> list[str]:
+        return []
+
+
+class Runner:
+    """Runs one service instance until stopped; owns the health publisher and the loop."""
+
+    def __init__(self, service: Service, stop: threading.Event) -> None:
+        self.service = service
+        self.stop_event = stop
+        self.started_ns = now_ns()
+        self.loop = RateLoop(service.config.rate_hz)
+        bus = service.bus
+        self._health = bus.publisher(keys.health(service.name))
+        bus.serve(keys.ctl(service.name, "status"), lambda _req: msgspec.to_builtins(self.health()))
+
+    def health(self, status: str | None = None) -> Health:
+        svc = self.service
+        counters = svc.bus.counters.snapshot()
+        counters["overruns"] = self.loop.overruns
+        gauges = {
+            "loop_rate_hz": self.loop.tick / max((now_ns() - self.loop.start_ns) / 1e9, 1e-9),
+            "loop_late_us_mean": self.loop.mean_late_us(),
+            "loop_late_us_max": self.loop.late_ns_max / 1e3,
+        }
+        gauges.update(svc.gauges())
+        return Health(
+            service=svc.name,
+            status=status or svc.status(),
+            uptime_s=(now_ns() - self.started_ns) / 1e9,
+            counters=counters,
+            gauges=gauges,
+            notes=svc.notes(),
+        )
+
+    def run(self) -> None:
+        svc = self.service
+        next_health = 0
+        while not (self.stop_event.is_set() or svc.finished):
+            now = now_ns()
+            svc.step(now)
+            if now >= next_health:
+                self._health.put(self.health())
+                next_health = now + HEALTH_PERIOD_NS
+            self.loop.sleep()
+        self._health.put(self.health(status="stopping"))
+
+
+def install_stop_signals(stop: threading.Event) -> None:
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+
+
+def run_service(service_cls: type[Service], tree: dict, *, source: str = "config") -> None:
+    """Run `service_cls` with the merged config `tree` until SIGTERM/SIGINT."""
+    rig = str(tree.get("rig", "default"))
+    bus_config = section(tree, "bus", BusConfig, source)
+    config = section(tree, service_cls.name, service_cls.config_type, source)
+    stop = threading.Event()
+    install_stop_signals(stop)
+    log = logging.getLogger(f"myolink.{service_cls.name}")
+    with Bus(bus_config, rig=rig, service=service_cls.name) as bus:
+        service = service_cls(config, bus)
+        runner = Runner(service, stop)
+        service.start()
+        bus.declare_alive()
+        log.info("%s running on rig %r at %.0f Hz", service_cls.name, rig, config.rate_hz)
+        try:
+            runner.run()
+        finally:
+            service.stop()
+            time.sleep(0.05)  # let the last health message leave before the session closes
+    log.info("%s stopped", service_cls.name)

@@ -1,0 +1,323 @@
+"""`myolink up`: every service as its own OS process on one machine, supervised.
+
+The supervisor's own zenoh session listens on the hub endpoint; each child is a peer that listens
+on a free loopback port and connects to the hub, and zenoh's gossip then meshes the peers
+directly, so data never flows through the supervisor. Deaths are seen twice: the child's exit
+code, and its liveliness token vanishing (a SIGKILLed process within milliseconds, a frozen one
+after the 1 s lease).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Literal
+
+import msgspec
+
+from common import keys
+from common.bus import Bus, BusConfig
+from common.clock import now_ns
+from common.config import section
+from common.messages import Health
+
+PR_SET_PDEATHSIG = 1
+
+
+class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    services: list[str] = msgspec.field(
+        default_factory=lambda: ["recorder", "loadgen"]
+    )  # start order; stopped in reverse
+    hub: str = "tcp/127.0.0.1:0"  # port 0: pick a free one
+    run_dir: str = "runs/{time}"
+    restart: Literal["never", "on-failure", "always"] = "on-failure"
+    max_restarts: int = 5
+    backoff_s: float = 0.5  # doubles after each restart of the same service
+    backoff_max_s: float = 8.0
+    stop_timeout_s: float = 5.0
+    start_timeout_s: float = 10.0  # each child must show its liveliness token before the next starts
+    record: bool = True  # point the recorder's output into run_dir
+
+
+def free_loopback_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _die_with_parent() -> None:
+    """Child pre-exec: own process group (Ctrl-C goes to the supervisor only), and SIGTERM
+    when the supervisor dies, so a killed `myolink up` never leaves orphans behind."""
+    os.setpgrp()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    log_path: Path
+    proc: subprocess.Popen | None = None
+    restarts: int = 0
+    exit_codes: list[int] = field(default_factory=list)
+    alive: bool = False  # liveliness token present
+    next_start_ns: int = 0
+    log_file: IO | None = None
+
+
+class Supervisor:
+    def __init__(
+        self, tree: dict, config_path: str | None, overrides: list[str], *, events_path: str = ""
+    ) -> None:
+        self.tree = tree
+        self.rig = str(tree.get("rig", "default"))
+        self.up = section(tree, "up", UpConfig)
+        self.bus_config = section(tree, "bus", BusConfig)
+        self.run_dir = Path(self.up.run_dir.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.rig))
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.start_ns = now_ns()
+        self.events: list[dict[str, Any]] = []
+        self._events_file = open(events_path, "a") if events_path else None  # noqa: SIM115
+        self._lock = threading.Lock()
+        self.health: dict[str, Health] = {}
+        self.stopping = False
+        hub = self.up.hub
+        if hub.endswith(":0"):
+            hub = f"{hub[:-2]}:{free_loopback_port()}"
+        self.hub = hub
+        child_overrides = [
+            *overrides,
+            'bus.mode="peer"',
+            'bus.listen=["tcp/127.0.0.1:0"]',
+            f'bus.connect=["{hub}"]',
+            f'rig="{self.rig}"',
+        ]
+        if self.up.record:
+            child_overrides.append(f'recorder.out="{self.run_dir / "recording.mcap"}"')
+        self.children: dict[str, Child] = {}
+        for name in self.up.services:
+            argv = [sys.executable, "-m", "common.cli", "run", name]
+            if config_path:
+                argv += ["--config", config_path]
+            for o in child_overrides:
+                argv += ["--set", o]
+            self.children[name] = Child(name, argv, self.run_dir / "logs" / f"{name}.log")
+
+    # -- events -----------------------------------------------------------------------------------
+    def event(self, kind: str, service: str = "", stamp_ns: int | None = None, **detail: Any) -> None:
+        t = now_ns() if stamp_ns is None else stamp_ns
+        e = {
+            "t_s": round((t - self.start_ns) / 1e9, 4),
+            "stamp_ns": t,
+            "event": kind,
+            "service": service,
+            **detail,
+        }
+        with self._lock:
+            self.events.append(e)
+            if self._events_file:
+                self._events_file.write(json.dumps(e) + "\n")
+                self._events_file.flush()
+
+    def _on_alive(self, service: str, alive: bool, stamp_ns: int) -> None:
+        child = self.children.get(service)
+        if child is None:
+            self.event("alive" if alive else "lost", service, stamp_ns, managed=False)
+            return
+        child.alive = alive
+        if alive:
+            self.event("alive", service, stamp_ns, pid=child.proc.pid if child.proc else None)
+            return
+        running = child.proc is not None and child.proc.poll() is None
+        # still running but no longer answering its lease: frozen (SIGSTOP, deadlock, partition)
+        self.event("lost", service, stamp_ns, process_running=running, stopping=self.stopping)
+
+    def _on_health(self, msg: Health) -> None:
+        self.health[msg.service] = msg
+
+    # -- processes --------------------------------------------------------------------------------
+    def _spawn(self, child: Child) -> None:
+        child.log_path.parent.mkdir(parents=True, exist_ok=True)
+        child.log_file = open(child.log_path, "ab")  # noqa: SIM115
+        child.proc = subprocess.Popen(
+            child.argv, stdout=child.log_file, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent
+        )
+        self.event("started", child.name, pid=child.proc.pid, restarts=child.restarts)
+
+    def _wait_alive(self, child: Child) -> None:
+        """Start in order (the recorder first, so it misses nothing the sources send)."""
+        deadline = now_ns() + int(self.up.start_timeout_s * 1e9)
+        while not child.alive and now_ns() < deadline:
+            if child.proc is None or child.proc.poll() is not None:
+                return
+            time.sleep(0.01)
+        if not child.alive:
+            self.event("start_timeout", child.name)
+
+    def _reap(self, child: Child, now: int) -> None:
+        rc = child.proc.poll() if child.proc else None
+        if child.proc is None or rc is None:
+            return
+        child.exit_codes.append(rc)
+        self.event("exited", child.name, pid=child.proc.pid, returncode=rc)
+        child.proc = None
+        if child.log_file:
+            child.log_file.close()
+        policy = self.up.restart
+        wants = policy == "always" or (policy == "on-failure" and rc != 0)
+        if self.stopping or not wants:
+            return
+        if child.restarts >= self.up.max_restarts:
+            self.event("gave_up", child.name, restarts=child.restarts)
+            return
+        delay = min(self.up.backoff_s * 2**child.restarts, self.up.backoff_max_s)
+        child.restarts += 1
+        child.next_start_ns = now + int(delay * 1e9)
+        self.event("restart_scheduled", child.name, delay_s=delay)
+
+    def poll(self) -> None:
+        now = now_ns()
+        for child in self.children.values():
+            self._reap(child, now)
+            if (
+                child.proc is None
+                and child.next_start_ns
+                and now >= child.next_start_ns
+                and not self.stopping
+            ):
+                child.next_start_ns = 0
+                self._spawn(child)
+
+    def kill(self, service: str, sig: int = signal.SIGKILL) -> int:
+        """Send `sig` to a child (fault injection); returns its pid."""
+        child = self.children[service]
+        if child.proc is None:
+            raise RuntimeError(f"{service} is not running")
+        os.kill(child.proc.pid, sig)
+        self.event("signal", service, pid=child.proc.pid, signal=signal.Signals(sig).name)
+        return child.proc.pid
+
+    # -- life cycle -------------------------------------------------------------------------------
+    def __enter__(self) -> Supervisor:
+        cfg = msgspec.structs.replace(self.bus_config, mode="peer", listen=[self.hub], connect=[])
+        self.bus = Bus(cfg, rig=self.rig, service="supervisor")
+        try:
+            self.bus.watch_alive(self._on_alive)
+            self.bus.subscribe(keys.HEALTH_ALL, Health, self._on_health, trace=False)
+            self.event("up", hub=self.hub, run_dir=str(self.run_dir), services=list(self.children))
+            for child in self.children.values():
+                self._spawn(child)
+                self._wait_alive(child)
+        except BaseException:
+            self.shutdown()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.shutdown()
+
+    def shutdown(self) -> None:
+        if self.stopping:
+            return
+        self.stopping = True
+        for child in reversed(list(self.children.values())):
+            self._stop_child(child)
+        self.event("down")
+        self.bus.close()
+        if self._events_file:
+            self._events_file.close()
+
+    def _stop_child(self, child: Child) -> None:
+        proc = child.proc
+        if proc is None:
+            return
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(proc.pid, signal.SIGCONT)  # a frozen child cannot handle SIGTERM
+                proc.terminate()
+            try:
+                proc.wait(self.up.stop_timeout_s)
+            except subprocess.TimeoutExpired:
+                self.event("stop_timeout", child.name, pid=proc.pid)
+                proc.kill()
+                proc.wait()
+        self._reap(child, now_ns())
+
+    def alive_count(self) -> int:
+        return sum(1 for c in self.children.values() if c.alive)
+
+    def summary(self) -> dict[str, Any]:
+        services = {}
+        for name, c in self.children.items():
+            h = self.health.get(name)
+            services[name] = {
+                "restarts": c.restarts,
+                "exit_codes": c.exit_codes,
+                "log": str(c.log_path),
+                "status": h.status if h else "unknown",
+                "counters": h.counters if h else {},
+                "gauges": {k: round(v, 3) for k, v in (h.gauges if h else {}).items()},
+            }
+        recording = self.run_dir / "recording.mcap"
+        return {
+            "rig": self.rig,
+            "run_dir": str(self.run_dir),
+            "duration_s": round((now_ns() - self.start_ns) / 1e9, 3),
+            "recording": str(recording) if recording.exists() else None,
+            "services": services,
+            "events": self.events,
+        }
+
+
+def run_up(
+    tree: dict,
+    config_path: str | None,
+    overrides: list[str],
+    *,
+    duration_s: float,
+    events_path: str = "",
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Start everything, supervise until `duration_s` passes (0 = until Ctrl-C), return a summary."""
+    from tqdm import tqdm
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    with Supervisor(tree, config_path, overrides, events_path=events_path) as sup:
+        bar = tqdm(
+            total=duration_s or None,
+            unit="s",
+            disable=not progress,
+            mininterval=0.5,
+            bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} s {postfix}"
+            if duration_s
+            else "{elapsed} {postfix}",
+        )
+        t0 = time.monotonic()
+        last_bar = 0.0
+        while not stop.is_set():
+            elapsed = time.monotonic() - t0
+            if duration_s and elapsed >= duration_s:
+                break
+            sup.poll()
+            if elapsed - last_bar >= 0.5:
+                bar.update(elapsed - bar.n)
+                restarts = sum(c.restarts for c in sup.children.values())
+                bar.set_postfix_str(f"alive {sup.alive_count()}/{len(sup.children)} restarts {restarts}")
+                last_bar = elapsed
+            time.sleep(0.01)
+        bar.close()
+        sup.shutdown()
+        return sup.summary()

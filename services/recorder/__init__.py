@@ -1,0 +1,1 @@
+"""Recorder: every `myolink/**` message into MCAP (DESIGN §7)."""

@@ -1,0 +1,10 @@
+from __future__ import annotations
+
+from common.service import ServiceConfig
+
+
+class RecorderConfig(ServiceConfig):
+    rate_hz: float = 50.0  # how often the queue is written out
+    key_expr: str = "myolink/**"
+    out: str = "runs/recording-{time}.mcap"  # {time} = start time, {rig} = the rig
+    flush_interval_s: float = 0.5  # a SIGKILLed recorder loses at most about this much

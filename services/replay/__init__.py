@@ -1,0 +1,1 @@
+"""Replay: publish a myolink MCAP recording back on the same keys with its original timing."""

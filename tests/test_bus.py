@@ -1,0 +1,125 @@
+"""The bus over real zenoh sessions (two sessions in this process, joined on loopback)."""
+
+from __future__ import annotations
+
+import random
+
+import msgspec
+import numpy as np
+import pytest
+import zenoh
+
+from common.bus import Bus, BusConfig
+from common.clock import now_ns
+from common.messages import EmgBlock, Header, Health, NDArray, Probe
+from common.supervisor import free_loopback_port
+from tests.procs import wait_until
+
+
+@pytest.fixture
+def pair():
+    endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+    a = Bus(BusConfig(listen=[endpoint]), rig="t", service="alpha")
+    b = Bus(BusConfig(listen=["tcp/127.0.0.1:0"], connect=[endpoint]), rig="t", service="beta")
+    yield a, b
+    b.close()
+    a.close()
+
+
+def emg(n: int = 10, c: int = 8) -> EmgBlock:
+    return EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(np.ones((n, c), np.float32)))
+
+
+def test_publisher_numbers_and_traces_and_subscriber_closes_the_hop(pair):
+    a, b = pair
+    got: list[EmgBlock] = []
+    b.subscribe("sensors/emg", EmgBlock, got.append)
+    pub = a.publisher("sensors/emg")
+    wait_until(lambda: (pub.put(emg()), len(got) > 0)[1], 10, "routes to form")
+    first = pub._seq
+    for _ in range(20):
+        pub.put(emg())
+    wait_until(lambda: got[-1].header.seq == first + 19, 5, "20 messages")
+    seqs = [m.header.seq for m in got if m.header.seq >= first]
+    assert seqs == list(range(first, first + 20))
+    m = got[-1]
+    assert m.header.origin[0].stream == "sensors/emg" and m.header.origin[0].seq == m.header.seq
+    assert [h.service for h in m.header.hops] == ["alpha", "beta"]
+    assert m.header.hops[0].send_ns >= m.header.hops[0].recv_ns
+    assert m.header.hops[1].send_ns == -1  # open until beta publishes something derived from it
+
+
+def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handler(pair):
+    a, b = pair
+    good: list[EmgBlock] = []
+    sub = b.subscribe("sensors/emg", EmgBlock, good.append)
+    pub = a.publisher("sensors/emg")
+    wait_until(lambda: (pub.put(emg()), len(good) > 0)[1], 10, "routes to form")
+    wait_until(lambda: b.counters.get("received") == pub._seq, 5, "warm-up messages delivered")
+    base = b.counters.snapshot()
+    good.clear()
+    raw = a.session.declare_publisher(sub.key, congestion_control=zenoh.CongestionControl.BLOCK)
+    rng = random.Random(7)
+    n_random, bad_schema = 10_000, []
+    for _ in range(n_random):
+        raw.put(rng.randbytes(rng.randint(0, 300)))
+    nan_block = np.ones((4, 8), np.float32)
+    nan_block[1, 1] = np.nan
+    bad_schema = [
+        msgspec.msgpack.encode(Health(service="x", status="ok")),  # valid message, wrong type for the key
+        msgspec.msgpack.encode({"type": "EmgBlock", "rate_hz": "fast"}),  # right tag, wrong field types
+        msgspec.msgpack.encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(nan_block))),
+        msgspec.msgpack.encode(
+            EmgBlock(rate_hz=-1.0, samples=NDArray.from_numpy(np.ones((4, 8), np.float32)))
+        ),
+        msgspec.msgpack.encode(
+            EmgBlock(
+                header=Header(stamp_ns=now_ns() + 10**10),
+                rate_hz=1000.0,
+                samples=NDArray.from_numpy(np.ones((4, 8), np.float32)),
+            )
+        ),
+        msgspec.msgpack.encode(
+            EmgBlock(rate_hz=1e3, samples=NDArray(data=b"123", dtype="<f4", shape=[4, 8]))
+        ),
+    ]
+    for payload in bad_schema:
+        raw.put(payload)
+    total_bad = n_random + len(bad_schema)
+
+    def rejected() -> int:
+        snap = b.counters.snapshot()
+        return sum(v - base.get(k, 0) for k, v in snap.items() if k.startswith("rejected."))
+
+    wait_until(lambda: rejected() >= total_bad, 30, "every bad payload counted")
+    pub.put(emg())  # the subscriber still works afterwards
+    wait_until(lambda: len(good) == 1, 5, "a good message after the garbage")
+    snap = b.counters.snapshot()
+    assert rejected() == total_bad
+    assert snap["received"] - base["received"] == total_bad + 1
+    assert snap.get("rejected.future", 0) - base.get("rejected.future", 0) == 1
+    assert snap.get("handler_errors", 0) == 0
+
+
+def test_a_failing_handler_is_counted_and_the_subscription_survives(pair):
+    a, b = pair
+    calls = []
+
+    def handler(msg: Probe) -> None:
+        calls.append(msg)
+        if len(calls) % 2:
+            raise RuntimeError("bug in a handler")
+
+    b.subscribe("test/probe", Probe, handler)
+    pub = a.publisher("test/probe")
+    payload = NDArray.from_numpy(np.zeros(1, np.float32))
+    wait_until(lambda: (pub.put(Probe(payload=payload)), len(calls) >= 4)[1], 10, "four calls")
+    assert b.counters.get("handler_errors") >= 2
+
+
+def test_queryable_answers_json_and_reports_errors(pair):
+    a, b = pair
+    a.serve("ctl/alpha/echo", lambda req: {"echo": req["x"]})
+    wait_until(lambda: b.ask("ctl/alpha/echo", {"x": 3}, timeout_s=1) == [{"echo": 3}], 10, "an answer")
+    [answer] = b.ask("ctl/alpha/echo", {"y": 1}, timeout_s=2)
+    assert "KeyError" in answer["error"]
