@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from common.config import ConfigError, load_tree
+from common.errors import UserError
 
 DEFAULT_SYSTEM_CONFIG = Path(__file__).resolve().parent.parent / "deploy" / "embedded.toml"
 
@@ -278,6 +279,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ConfigError as e:
         print(f"myolink: configuration error: {e}", file=sys.stderr)
+        return 2
+    except UserError as e:
+        print(f"myolink: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

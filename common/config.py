@@ -15,11 +15,13 @@ from typing import Any, TypeVar
 
 import msgspec
 
+from common.errors import UserError
+
 T = TypeVar("T")
 ENV_PREFIX = "MYOLINK__"
 
 
-class ConfigError(ValueError):
+class ConfigError(UserError, ValueError):
     pass
 
 

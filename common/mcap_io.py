@@ -21,6 +21,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from common.clock import now_ns, wall_minus_monotonic_ns
+from common.errors import UserError
 from common.messages import TYPES_BY_NAME, json_schema
 
 METADATA_NAME = "myolink"
@@ -145,7 +146,7 @@ class McapReader:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         if not self.path.exists():
-            raise FileNotFoundError(f"{self.path}: no such recording")
+            raise UserError(f"{self.path}: no such recording")
         self.report = McapReport(path=str(self.path))
 
     def messages(self) -> Iterator[RecordedMessage]:

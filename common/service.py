@@ -44,6 +44,10 @@ class Service(Generic[C]):
         self.log = logging.getLogger(f"myolink.{self.name}")
         self.finished = False  # a service with a natural end (replay) sets this to stop its loop
 
+    def loop_rate_hz(self) -> float:
+        """Rate of step(); a service may derive it from its config (acquisition: rate / block)."""
+        return self.config.rate_hz
+
     def start(self) -> None:
         """Declare publishers, subscribers and ctl endpoints."""
 
@@ -71,7 +75,7 @@ class Runner:
         self.service = service
         self.stop_event = stop
         self.started_ns = now_ns()
-        self.loop = RateLoop(service.config.rate_hz)
+        self.loop = RateLoop(service.loop_rate_hz())
         bus = service.bus
         self._health = bus.publisher(keys.health(service.name))
         bus.serve(keys.ctl(service.name, "status"), lambda _req: msgspec.to_builtins(self.health()))
@@ -126,10 +130,10 @@ def run_service(service_cls: type[Service], tree: dict, *, source: str = "config
     log = logging.getLogger(f"myolink.{service_cls.name}")
     with Bus(bus_config, rig=rig, service=service_cls.name) as bus:
         service = service_cls(config, bus)
-        runner = Runner(service, stop)
         service.start()
+        runner = Runner(service, stop)
         bus.declare_alive()
-        log.info("%s running on rig %r at %.0f Hz", service_cls.name, rig, config.rate_hz)
+        log.info("%s running on rig %r at %.0f Hz", service_cls.name, rig, service.loop_rate_hz())
         try:
             runner.run()
         finally:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 
 SERVICES: dict[str, str] = {
+    "acquisition": "services.acquisition.service:AcquisitionService",
     "loadgen": "services.loadgen.service:LoadgenService",
     "recorder": "services.recorder.service:RecorderService",
     "replay": "services.replay.service:ReplayService",

@@ -22,6 +22,7 @@ class EmgBlock(Message):
     first_index: int = 0  # index of the first sample since the stream started: gaps show loss
     units: str = "mV"
     flags: list[str] = []  # e.g. "nan_samples_zeroed": the source repaired data
+    source: str = ""  # where the samples came from ("synthetic", a recording's name, an LSL stream)
 
     def array(self) -> np.ndarray:
         return self.samples.to_numpy()

@@ -1,0 +1,5 @@
+"""Errors a user can fix (bad config, bad data file): printed as one clear line, no traceback."""
+
+
+class UserError(Exception):
+    pass

@@ -1,0 +1,113 @@
+"""Rotation helpers shared by the synthetic operator and the arm tracker (numpy, no I/O).
+
+Quaternions are w-x-y-z; rotation matrices act on column vectors; `R_a @ R_b` composes frames
+left to right (R_world_link = R_world_parent @ R_parent_link).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rx(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def ry(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def zyx(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """R = Rz(yaw) · Ry(pitch) · Rx(roll)."""
+    return rz(yaw) @ ry(pitch) @ rx(roll)
+
+
+def zyx_angles(R: np.ndarray) -> np.ndarray:
+    """Inverse of `zyx`: (yaw, pitch, roll), pitch in [-π/2, π/2].
+
+    Near pitch = ±π/2 (gimbal lock) yaw and roll are not separable; roll is then set to 0 and
+    the whole rotation about the vertical goes to yaw, so the output stays continuous in R.
+    """
+    sp = -R[2, 0]
+    sp = min(1.0, max(-1.0, float(sp)))
+    pitch = np.arcsin(sp)
+    if abs(sp) > 1 - 1e-9:
+        yaw = np.arctan2(-R[0, 1], R[1, 1])
+        return np.array([yaw, pitch, 0.0])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    return np.array([yaw, pitch, roll])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w ≥ 0) of a rotation matrix (Shepperd's method, stable for all R)."""
+    m = np.asarray(R, dtype=float)
+    tr = np.trace(m)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.empty(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def log_so3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis · angle) of R."""
+    cos = min(1.0, max(-1.0, (np.trace(R) - 1.0) / 2.0))
+    angle = np.arccos(cos)
+    if angle < 1e-9:
+        return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    if np.pi - angle < 1e-6:  # near π: axis from the symmetric part
+        axis = np.sqrt(np.maximum((np.diag(R) + 1.0) / 2.0, 0.0))
+        i = int(np.argmax(axis))
+        for j in range(3):
+            if j != i and R[i, j] + R[j, i] < 0:
+                axis[j] = -axis[j]
+        return axis / np.linalg.norm(axis) * angle
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return w * angle / (2.0 * np.sin(angle))
+
+
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = np.asarray(w) / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def angle_between(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """Geodesic distance in radians."""
+    return float(np.linalg.norm(log_so3(Ra.T @ Rb)))
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q = rng.standard_normal(4)
+    return quat_to_matrix(q / np.linalg.norm(q))

@@ -1,0 +1,1 @@
+"""Acquisition: the only source of sensor data (synthetic operator, dataset/MCAP replay, LSL)."""

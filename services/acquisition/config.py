@@ -1,0 +1,39 @@
+from __future__ import annotations
+
+from typing import Literal
+
+import msgspec
+
+from common.service import ServiceConfig
+from services.acquisition.operator import SyntheticConfig
+
+
+class LslConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    emg_stream: str = "myolink-emg"  # LSL stream name of the sEMG outlet
+    imu_stream_prefix: str = "myolink-imu-"  # + segment name; missing IMU streams are skipped
+    resolve_timeout_s: float = 10.0
+    # LSL finds streams by multicast; "machine" keeps that on this host (loopback only),
+    # "link"/"site" reach the lab network (set it when the amplifier runs on another PC)
+    resolve_scope: Literal["machine", "link", "site"] = "machine"
+
+
+class AcquisitionConfig(ServiceConfig):
+    rate_hz: float = 0.0  # loop rate; 0 = emg_rate_hz / block_size
+    source: Literal["synthetic", "dataset", "mcap", "lsl"] = "synthetic"
+    # 5 samples = 5 ms at 1 kHz: the oldest sample of a block waits ≤ 5 ms (the hand tracker's
+    # 50 ms MAV window dominates anyway) while the message rate stays at 200/s instead of 1000/s.
+    block_size: int = 5
+    emg_rate_hz: float = 1000.0  # synthetic rate; for a dataset, resample to this (0 = the file's rate)
+    imu_rate_hz: float = 100.0
+    synthetic: SyntheticConfig = msgspec.field(default_factory=SyntheticConfig)
+    dataset: str = ""  # folder of interchange .npz recordings, or one file
+    mcap: str = ""  # a myolink recording: its sensors/** and truth/** are republished
+    speed: float = 1.0
+    loop: bool = True
+    n_channels: int = 0  # a dataset/live stream must have this many channels (0 = any)
+    nan_policy: Literal["error", "zero"] = (
+        "error"  # files: refuse or zero; live NaNs are always zeroed + flagged
+    )
+    publish_truth: bool = True
+    wait_for_subscriber_s: float = 5.0
+    lsl: LslConfig = msgspec.field(default_factory=LslConfig)

@@ -1,0 +1,120 @@
+"""The synthetic operator: a scripted person whose arm and forearm muscles we can measure (pure).
+
+Deterministic for a seed: the data depend on sample indices only, never on wall time, so the
+same seed gives the same stream however the service is scheduled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import msgspec
+import numpy as np
+
+from common.arm_model import N_JOINTS, segment_orientations
+from common.rotations import rx, ry, rz
+from services.acquisition.emg_model import EmgGenerator, EmgModelConfig
+from services.acquisition.imu_model import ImuArray, ImuModelConfig
+from services.acquisition.scenario import Script, load_scenario
+
+HOLD_SLOPE_N_S = 0.3  # |dF/dt| below this (and F > 1 N) counts as holding a constant force
+
+
+class SyntheticConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    scenario: str = "reach_grasp_lift"
+    seed: int = 0
+    loop: bool = True
+    tremor_deg: float = 0.2
+    torso_sway_deg: float = 2.0
+    emg: EmgModelConfig = msgspec.field(default_factory=EmgModelConfig)
+    imu: ImuModelConfig = msgspec.field(default_factory=ImuModelConfig)
+
+
+@dataclass
+class ImuFrame:
+    index: int  # IMU sample index
+    t_s: float
+    sensors: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]  # orientation, gyro, acc
+    q_true: np.ndarray  # (7,) human joint angles, rad
+    gesture: str
+    force_n: float
+    activation: float
+    phase: str
+    onset_s: float
+    fatigue: float
+
+
+class SyntheticOperator:
+    def __init__(self, cfg: SyntheticConfig) -> None:
+        self.cfg = cfg
+        rng = np.random.default_rng(cfg.seed)
+        self.script = Script(load_scenario(cfg.scenario), loop=cfg.loop)
+        self.emg_rate_hz = cfg.emg.rate_hz
+        self.imu_rate_hz = cfg.imu.rate_hz
+        self.n_channels = cfg.emg.n_channels
+        self.emg = EmgGenerator(cfg.emg, np.random.default_rng(rng.integers(1 << 32)))
+        self.imus = ImuArray(cfg.imu, np.random.default_rng(rng.integers(1 << 32)))
+        self._tremor_rng = np.random.default_rng(rng.integers(1 << 32))
+        self._tremor = np.zeros(N_JOINTS)
+        self._torso_yaw = float(rng.uniform(-np.pi, np.pi))
+        self.emg_index = 0
+        self.imu_index = 0
+        self._last_activation = 0.0
+
+    @property
+    def mounts(self) -> dict[str, np.ndarray]:
+        """The true sensor-to-link rotations X (for scoring a calibration)."""
+        return self.imus.mounts
+
+    def torso(self, t: float) -> np.ndarray:
+        sway = np.deg2rad(self.cfg.torso_sway_deg)
+        return (
+            rz(self._torso_yaw)
+            @ ry(sway * math.sin(0.2 * 2 * math.pi * t))
+            @ rx(0.5 * sway * math.sin(0.13 * 2 * math.pi * t))
+        )
+
+    def advance(self, n: int) -> tuple[np.ndarray, list[ImuFrame]]:
+        """The next n sEMG samples (n, C) and the IMU frames that fall within them."""
+        fs = self.emg_rate_hz
+        i0 = self.emg_index
+        t = (i0 + np.arange(n)) / fs
+        script = self.script
+        # one evaluation for three time sets: ahead (EMG leads force), now, and 50 ms back (slope)
+        both = script.evaluate(np.concatenate([t + self.cfg.emg.electromechanical_delay_s, t, t - 0.05]))
+        lead_force, force_now, force_before = both.force_n[:n], both.force_n[n : 2 * n], both.force_n[2 * n :]
+        gestures = [script.scenario.phases[k].gesture for k in both.phase_index[:n]]
+        slope = np.abs(force_now - force_before) / 0.05
+        holding = (force_now > 1.0) & (slope < HOLD_SLOPE_N_S)
+        samples, activation = self.emg.generate(i0, gestures, lead_force, holding)
+        self.emg_index += n
+        frames = []
+        t_end = self.emg_index / fs
+        while self.imu_index / self.imu_rate_hz < t_end:
+            frames.append(self._imu_frame(self.imu_index, activation, i0))
+            self.imu_index += 1
+        return samples, frames
+
+    def _imu_frame(self, k: int, activation: np.ndarray, i0: int) -> ImuFrame:
+        tk = k / self.imu_rate_hz
+        st = self.script.evaluate(np.array([tk]))
+        sigma = np.deg2rad(self.cfg.tremor_deg)
+        self._tremor += 0.3 * (sigma * self._tremor_rng.standard_normal(N_JOINTS) - self._tremor)
+        q = st.q[0] + self._tremor
+        links = segment_orientations(self.torso(tk), q)
+        phase = self.script.scenario.phases[int(st.phase_index[0])]
+        j = round(tk * self.emg_rate_hz) - i0
+        act = float(activation[min(max(j, 0), len(activation) - 1)])
+        return ImuFrame(
+            index=k,
+            t_s=tk,
+            sensors=self.imus.measure(tk, links),
+            q_true=q,
+            gesture=phase.gesture,
+            force_n=float(st.force_n[0]),
+            activation=act,
+            phase=phase.name,
+            onset_s=self.script.onset_s(tk),
+            fatigue=self.emg.fatigue,
+        )

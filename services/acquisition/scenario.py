@@ -1,0 +1,136 @@
+"""Scripted operator scenarios (deploy/scenarios/*.toml): phases of posture, gesture and force.
+
+A phase moves the arm to its posture with a minimum-jerk profile over `move_s`, performs its
+gesture from its start (the onset) and ramps the grasp force to `force_n`, optionally with a
+sinusoidal variation. Phases with `calibration = k` hold CALIBRATION_POSTURES_RAD[k] still.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import msgspec
+import numpy as np
+
+from common.arm_model import CALIBRATION_POSTURES_RAD, N_JOINTS
+from common.errors import UserError
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "deploy" / "scenarios"
+
+
+class Phase(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    name: str
+    duration_s: float
+    posture_rad: list[float] | None = None  # None: keep the previous posture
+    calibration: int | None = None  # hold calibration posture k (overrides posture_rad)
+    move_s: float = 1.0
+    gesture: Literal["rest", "power", "pinch", "open"] = "rest"
+    force_n: float = 0.0
+    force_ramp_s: float = 0.5
+    force_wave_n: float = 0.0
+    force_wave_hz: float = 0.0
+
+
+class Scenario(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    name: str
+    description: str = ""
+    phases: list[Phase]
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    p = Path(name_or_path)
+    if not p.suffix:
+        p = SCENARIO_DIR / f"{name_or_path}.toml"
+    if not p.exists():
+        known = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.toml")))
+        raise UserError(f"scenario {name_or_path!r} not found (looked for {p}); shipped: {known}")
+    try:
+        sc = msgspec.toml.decode(p.read_bytes(), type=Scenario)
+    except (msgspec.DecodeError, msgspec.ValidationError) as e:
+        raise UserError(f"{p}: {e}") from None
+    for ph in sc.phases:
+        if ph.duration_s <= 0:
+            raise UserError(f"{p}: phase {ph.name!r} needs a positive duration_s")
+        if ph.posture_rad is not None and len(ph.posture_rad) != N_JOINTS:
+            raise UserError(f"{p}: phase {ph.name!r} posture_rad needs {N_JOINTS} angles")
+        if ph.calibration is not None and not 0 <= ph.calibration < len(CALIBRATION_POSTURES_RAD):
+            raise UserError(f"{p}: phase {ph.name!r} calibration index out of range")
+    return sc
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+@dataclass
+class ScriptState:
+    """What the script asks for at a set of times (vectorised over samples)."""
+
+    q: np.ndarray  # (n, 7) joint angles
+    force_n: np.ndarray  # (n,)
+    phase_index: np.ndarray  # (n,) int
+
+
+class Script:
+    """Evaluates a scenario at arbitrary times; repeats it when `loop` (the default)."""
+
+    def __init__(self, scenario: Scenario, loop: bool = True) -> None:
+        self.scenario = scenario
+        self.loop = loop
+        self.starts = np.cumsum([0.0] + [p.duration_s for p in scenario.phases])
+        self.total_s = float(self.starts[-1])
+        postures, forces = [], []
+        q = np.zeros(N_JOINTS)
+        f = 0.0
+        for ph in scenario.phases:
+            start_q, start_f = q, f
+            if ph.calibration is not None:
+                q = CALIBRATION_POSTURES_RAD[ph.calibration].astype(float)
+            elif ph.posture_rad is not None:
+                q = np.asarray(ph.posture_rad, dtype=float)
+            f = ph.force_n if ph.gesture in ("power", "pinch") else 0.0
+            postures.append((start_q, q))
+            forces.append((start_f, f))
+        self._postures = postures
+        self._forces = forces
+
+    def phase_at(self, t: float) -> int:
+        t = t % self.total_s if self.loop else min(t, self.total_s - 1e-9)
+        return min(bisect.bisect_right(self.starts, t) - 1, len(self.scenario.phases) - 1)
+
+    def local_time(self, t: np.ndarray) -> np.ndarray:
+        return np.mod(t, self.total_s) if self.loop else np.minimum(t, self.total_s - 1e-9)
+
+    def evaluate(self, t: np.ndarray) -> ScriptState:
+        tl = self.local_time(np.asarray(t, dtype=float))
+        idx = np.clip(np.searchsorted(self.starts, tl, side="right") - 1, 0, len(self.scenario.phases) - 1)
+        n = len(tl)
+        q = np.empty((n, N_JOINTS))
+        force = np.empty(n)
+        for k in np.unique(idx):
+            sel = idx == k
+            ph = self.scenario.phases[k]
+            dt = tl[sel] - self.starts[k]
+            q0, q1 = self._postures[k]
+            s = _min_jerk(dt / max(ph.move_s, 1e-6))[:, None]
+            q[sel] = q0 + (q1 - q0) * s
+            f0, f1 = self._forces[k]
+            r = _min_jerk(dt / max(ph.force_ramp_s, 1e-6))
+            f = f0 + (f1 - f0) * r
+            if ph.force_wave_n and ph.force_wave_hz and f1 > 0:
+                ramp_done = np.clip((dt - ph.force_ramp_s) / 0.5, 0.0, 1.0)
+                f = f + ph.force_wave_n * ramp_done * np.sin(
+                    2 * np.pi * ph.force_wave_hz * np.maximum(dt - ph.force_ramp_s, 0)
+                )
+            force[sel] = np.maximum(f, 0.0)
+        return ScriptState(q=q, force_n=force, phase_index=idx)
+
+    def onset_s(self, t: float) -> float:
+        """Start time (absolute) of the phase running at t."""
+        k = self.phase_at(t)
+        cycle = np.floor(t / self.total_s) * self.total_s if self.loop else 0.0
+        return float(cycle + self.starts[k])

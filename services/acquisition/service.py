@@ -1,0 +1,74 @@
+"""Acquisition: publishes `sensors/emg`, `sensors/imu/<segment>` and `truth/**` from one source."""
+
+from __future__ import annotations
+
+from common import keys
+from common.bus import Publisher
+from common.clock import now_ns
+from common.messages import EmgBlock, ImuSample, Message
+from common.service import Service
+from services.acquisition.config import AcquisitionConfig
+from services.acquisition.sources import make_source
+
+
+class AcquisitionService(Service[AcquisitionConfig]):
+    name = "acquisition"
+    config_type = AcquisitionConfig
+
+    def loop_rate_hz(self) -> float:
+        c = self.config
+        return c.rate_hz or max(c.emg_rate_hz, 200.0) / c.block_size
+
+    def start(self) -> None:
+        self.source = make_source(self.config)
+        self._pubs: dict[str, Publisher] = {}
+        emg = self._pub(keys.EMG)
+        wait = self.config.wait_for_subscriber_s
+        if wait > 0 and not emg.wait_matched(wait):
+            self.log.warning("nobody subscribes %s after %.1f s: publishing anyway", emg.key, wait)
+        self.t0_ns = now_ns()
+        self.source.start(self.t0_ns)
+        self.emg_samples = 0
+        self.imu_samples = 0
+        self._lag_sum_ns = 0
+        self._lag_max_ns = 0
+        self._emg_blocks = 0
+
+    def _pub(self, stream: str) -> Publisher:
+        pub = self._pubs.get(stream)
+        if pub is None:
+            pub = self._pubs[stream] = self.bus.publisher(stream)
+        return pub
+
+    def step(self, now_ns: int) -> None:
+        for stream, msg in self.source.due(now_ns):
+            pub = self._pub(stream)
+            if isinstance(msg, bytes):
+                pub.put_encoded(msg)
+                continue
+            self._account(msg, now_ns)
+            pub.put(msg)
+        if self.source.finished:
+            self.log.info("source %s finished", self.source.name)
+            self.finished = True
+
+    def _account(self, msg: Message, now: int) -> None:
+        if isinstance(msg, EmgBlock):
+            if msg.flags:
+                self.bus.counters.add("emg_blocks_repaired")
+            self.emg_samples += msg.samples.shape[0]
+            lag = now - msg.header.stamp_ns  # how late the block left after its newest sample
+            self._lag_sum_ns += lag
+            self._lag_max_ns = max(self._lag_max_ns, lag)
+            self._emg_blocks += 1
+        elif isinstance(msg, ImuSample):
+            self.imu_samples += 1
+
+    def gauges(self) -> dict[str, float]:
+        elapsed = max((now_ns() - self.t0_ns) / 1e9, 1e-9)
+        return {
+            "emg_rate_hz": self.emg_samples / elapsed,
+            "imu_rate_hz": self.imu_samples / 4 / elapsed,
+            "emg_publish_lag_us_mean": self._lag_sum_ns / max(self._emg_blocks, 1) / 1e3,
+            "emg_publish_lag_us_max": self._lag_max_ns / 1e3,
+        }

@@ -1,0 +1,245 @@
+"""Where sensor data come from. Each source turns "now" into the messages that are due.
+
+Sample times come from a drift-free schedule (start + index / rate), never from counting loop
+ticks, so the achieved rate is exact however the loop is scheduled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from common import keys
+from common.arm_model import SEGMENTS
+from common.dataset import Recording, list_recordings, load_recording
+from common.errors import UserError
+from common.messages import ArmTruth, EmgBlock, HandTruth, Header, ImuSample, Message, NDArray
+from common.playback import Player
+from common.rotations import matrix_to_quat
+from services.acquisition.config import AcquisitionConfig
+from services.acquisition.operator import SyntheticOperator
+
+Out = tuple[str, Message | bytes]
+
+
+def sanitize(block: np.ndarray) -> tuple[np.ndarray, int]:
+    """Zero NaN/Inf samples (a NaN must never be published as a number); return how many."""
+    if block.dtype.kind != "f":
+        return block, 0
+    bad = ~np.isfinite(block)
+    n_bad = int(bad.sum())
+    if n_bad:
+        block = np.where(bad, 0, block).astype(block.dtype)
+    return block, n_bad
+
+
+def stamp_of(t0_ns: int, index: int, rate_hz: float) -> int:
+    return t0_ns + round(index * 1e9 / rate_hz)
+
+
+class SyntheticSource:
+    name = "synthetic"
+
+    def __init__(self, cfg: AcquisitionConfig) -> None:
+        syn = cfg.synthetic
+        syn.emg.rate_hz = cfg.emg_rate_hz
+        syn.imu.rate_hz = cfg.imu_rate_hz
+        self.cfg = cfg
+        self.op = SyntheticOperator(syn)
+        self.fs = cfg.emg_rate_hz
+        self.emitted = 0
+        self.finished = False
+
+    def start(self, t0_ns: int) -> None:
+        self.t0_ns = t0_ns
+
+    def due(self, now_ns: int) -> Iterator[Out]:
+        bs = self.cfg.block_size
+        available = int((now_ns - self.t0_ns) * self.fs // 1e9) + 1
+        while self.emitted + bs <= available:
+            samples, frames = self.op.advance(bs)
+            last = self.emitted + bs - 1
+            yield (
+                keys.EMG,
+                EmgBlock(
+                    header=Header(stamp_ns=stamp_of(self.t0_ns, last, self.fs)),
+                    rate_hz=self.fs,
+                    samples=NDArray.from_numpy(samples),
+                    first_index=self.emitted,
+                    source="synthetic",
+                ),
+            )
+            self.emitted += bs
+            for fr in frames:
+                yield from self._imu(fr)
+
+    def _imu(self, fr) -> Iterator[Out]:
+        stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
+        for seg in SEGMENTS:
+            R, gyro, acc = fr.sensors[seg]
+            yield (
+                keys.imu(seg),
+                ImuSample(
+                    header=Header(stamp_ns=stamp),
+                    segment=seg,
+                    quat_wxyz=matrix_to_quat(R).tolist(),
+                    gyro_rad_s=gyro.tolist(),
+                    acc_m_s2=acc.tolist(),
+                ),
+            )
+        if self.cfg.publish_truth:
+            yield (
+                keys.TRUTH_ARM,
+                ArmTruth(header=Header(stamp_ns=stamp), joint_rad=fr.q_true.tolist(), phase=fr.phase),
+            )
+            yield (
+                keys.TRUTH_HAND,
+                HandTruth(
+                    header=Header(stamp_ns=stamp),
+                    gesture=fr.gesture,
+                    force_n=fr.force_n,
+                    activation=fr.activation,
+                    onset_ns=stamp_of(self.t0_ns, 0, 1.0) + round(fr.onset_s * 1e9),
+                    phase=fr.phase,
+                ),
+            )
+
+
+def resample(rec: Recording, rate_hz: float) -> tuple[np.ndarray, np.ndarray | None]:
+    from fractions import Fraction
+
+    from scipy.signal import resample_poly
+
+    ratio = Fraction(rate_hz / rec.fs).limit_denominator(1000)
+    emg = resample_poly(rec.emg.astype(np.float64), ratio.numerator, ratio.denominator, axis=0).astype(
+        np.float32
+    )
+    force = None
+    if rec.force is not None:  # the force is a slow, step-held signal: interpolate, don't filter
+        t_new = np.arange(emg.shape[0]) / rate_hz
+        force = np.interp(t_new, np.arange(len(rec.force)) / rec.fs, rec.force)
+    return emg, force
+
+
+class DatasetSource:
+    """Plays interchange recordings one after another at their own rate (or resampled)."""
+
+    name = "dataset"
+
+    def __init__(self, cfg: AcquisitionConfig) -> None:
+        self.cfg = cfg
+        expect = cfg.n_channels or None
+        allow_nan = cfg.nan_policy == "zero"
+        # load and check every file up front: a bad file is reported before anything is sent
+        self.recordings = [load_recording(p, expect, allow_nan) for p in list_recordings(cfg.dataset)]
+        self.finished = False
+        self.emitted = 0
+        self.nan_zeroed = 0
+
+    def start(self, t0_ns: int) -> None:
+        self.t0_ns = t0_ns
+        self._rec_index = -1
+        self._next_recording(t0_ns)
+
+    def _next_recording(self, start_ns: int) -> None:
+        self._rec_index += 1
+        if self._rec_index >= len(self.recordings):
+            if not self.cfg.loop:
+                self.finished = True
+                return
+            self._rec_index = 0
+        rec = self.recordings[self._rec_index]
+        rate = self.cfg.emg_rate_hz or rec.fs
+        if rate != rec.fs:
+            emg, force = resample(rec, rate)
+        else:
+            emg, force = rec.emg, rec.force
+        self.rec, self.emg, self.force, self.fs = rec, emg, force, rate
+        self.cursor = 0
+        self.rec_start_ns = start_ns
+        self.truth_index = 0
+
+    def due(self, now_ns: int) -> Iterator[Out]:
+        bs = self.cfg.block_size
+        while not self.finished:
+            elapsed = (now_ns - self.rec_start_ns) * self.cfg.speed
+            available = int(elapsed * self.fs // 1e9) + 1
+            n = min(bs, len(self.emg) - self.cursor)
+            if n <= 0:
+                self._next_recording(stamp_of(self.rec_start_ns, len(self.emg), self.fs * self.cfg.speed))
+                continue
+            if self.cursor + n > available:
+                return
+            last = self.cursor + n - 1
+            block, n_bad = sanitize(self.emg[self.cursor : self.cursor + n])
+            stamp = stamp_of(self.rec_start_ns, last, self.fs * self.cfg.speed)
+            yield (
+                keys.EMG,
+                EmgBlock(
+                    header=Header(stamp_ns=stamp),
+                    rate_hz=self.fs,
+                    samples=NDArray.from_numpy(block),
+                    first_index=self.emitted,
+                    units=self.rec.units or "counts",
+                    source=self.rec.name,
+                    flags=["nan_samples_zeroed"] if n_bad else [],
+                ),
+            )
+            self.cursor += n
+            self.emitted += n
+            self.nan_zeroed += n_bad
+            yield from self._truth(stamp)
+
+    def _truth(self, stamp: int) -> Iterator[Out]:
+        if not self.cfg.publish_truth:
+            return
+        per = self.fs / self.cfg.imu_rate_hz
+        while self.truth_index * per < self.cursor:
+            i = int(self.truth_index * per)
+            force = float(self.force[i]) if self.force is not None else 0.0
+            yield (
+                keys.TRUTH_HAND,
+                HandTruth(
+                    header=Header(stamp_ns=stamp),
+                    gesture=self.rec.label or "rest",
+                    force_n=force,
+                    phase=self.rec.name,
+                ),
+            )
+            self.truth_index += 1
+
+
+class McapSource:
+    """Republishes the sensor and truth streams of a myolink recording."""
+
+    name = "mcap"
+
+    def __init__(self, cfg: AcquisitionConfig) -> None:
+        self.player = Player(cfg.mcap, speed=cfg.speed, include=("sensors/", "truth/"), loop=cfg.loop)
+        self.finished = False
+
+    def start(self, t0_ns: int) -> None:
+        self.player.start(t0_ns)
+
+    def due(self, now_ns: int) -> Iterator[Out]:
+        yield from self.player.due(now_ns)
+        self.finished = self.player.finished
+
+
+def make_source(cfg: AcquisitionConfig):
+    if cfg.block_size < 1:
+        raise UserError(f"block_size must be at least 1, got {cfg.block_size}")
+    if cfg.source == "synthetic":
+        return SyntheticSource(cfg)
+    if cfg.source == "dataset":
+        if not cfg.dataset:
+            raise UserError("source 'dataset' needs acquisition.dataset = a folder or .npz file")
+        return DatasetSource(cfg)
+    if cfg.source == "mcap":
+        if not cfg.mcap:
+            raise UserError("source 'mcap' needs acquisition.mcap = a recording")
+        return McapSource(cfg)
+    from services.acquisition.lsl import LslSource
+
+    return LslSource(cfg)
