@@ -190,6 +190,17 @@ def cmd_ctl(args: argparse.Namespace) -> int:
     return 0 if answers and not any("error" in a for a in answers) else 1
 
 
+def cmd_data_import(args: argparse.Namespace) -> int:
+    from services.acquisition.importers import import_dataset
+
+    try:
+        files = import_dataset(args.src, args.dest, args.kind)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {len(files)} recordings to {args.dest}")
+    return 0
+
+
 def cmd_services(_args: argparse.Namespace) -> int:
     import services
 
@@ -262,6 +273,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("verb")
     p.add_argument("request", nargs="?")
     p.add_argument("--timeout", type=float, default=3.0)
+
+    data = sub.add_parser("data", help="datasets").add_subparsers(dest="data_command", required=True)
+    p = data.add_parser("import", help="convert a shared dataset into the interchange format (.npz folder)")
+    p.add_argument("src", help="dataset folder, e.g. ../shared/data/grip-force-myo-fsr")
+    p.add_argument("dest", help="output folder (outside the repository)")
+    p.add_argument("--kind", help="grip-force-myo-fsr or gestures-3dc (default: the folder's name)")
+    p.set_defaults(func=cmd_data_import)
 
     p = sub.add_parser("services", help="list the services")
     p.set_defaults(func=cmd_services)

@@ -20,7 +20,7 @@ class ImuModelConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     rate_hz: float = 100.0
     orientation_noise_deg: float = 0.3
     heading_drift_deg_per_min: float = 0.5  # per sensor, random sign
-    heading_walk_deg: float = 0.02  # random-walk step per sample
+    heading_walk_deg: float = 0.005  # random-walk step per sample (σ ≈ 0.4° after 60 s)
     gyro_bias_rad_s: float = 0.01
     gyro_noise_rad_s: float = 0.005
     acc_noise_m_s2: float = 0.05
