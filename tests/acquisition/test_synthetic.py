@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -39,7 +41,7 @@ def test_rms_rises_monotonically_with_force():
     for force in [2, 5, 10, 15, 20, 25, 30]:
         x = hold(gen, "power", float(force), 2.0)[500:]
         rms.append(float(np.sqrt((x**2).mean())))
-    assert all(b > a for a, b in zip(rms, rms[1:], strict=False)), rms
+    assert all(b > a for a, b in itertools.pairwise(rms)), rms
 
 
 def test_amplitude_falls_at_the_configured_fatigue_rate_while_force_is_held():
