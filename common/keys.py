@@ -13,6 +13,7 @@ JOINT_TARGET = "arm/joint_target"
 HAND_INTENT = "hand/intent"
 ROBOT_STATE = "robot/state"
 PROSTHESIS_STATE = "prosthesis/state"
+CUE = "protocol/cue"
 
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 

@@ -96,7 +96,10 @@ class Supervisor:
         if hub.endswith(":0"):
             hub = f"{hub[:-2]}:{free_loopback_port()}"
         self.hub = hub
+        # files of this run go into its folder (the user's own --set still wins: it comes later)
+        run_files = [f'arm_tracker.calibration_file="{self.run_dir / "arm_calibration.json"}"']
         child_overrides = [
+            *run_files,
             *overrides,
             'bus.mode="peer"',
             'bus.listen=["tcp/127.0.0.1:0"]',

@@ -10,6 +10,7 @@ import importlib
 
 SERVICES: dict[str, str] = {
     "acquisition": "services.acquisition.service:AcquisitionService",
+    "arm_tracker": "services.arm_tracker.service:ArmTrackerService",
     "loadgen": "services.loadgen.service:LoadgenService",
     "recorder": "services.recorder.service:RecorderService",
     "replay": "services.replay.service:ReplayService",

@@ -13,6 +13,7 @@ import msgspec
 from common.messages.base import BadMessage, Message
 from common.messages.header import OPEN_HOP, Header, Hop, NDArray, Origin
 from common.messages.intent import GESTURES, HandIntent, JointTarget
+from common.messages.protocol import CalibrationCue
 from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
 from common.messages.system import Health, Probe
 from common.messages.truth import ArmTruth, HandTruth
@@ -26,6 +27,7 @@ ALL_TYPES: tuple[type[Message], ...] = (
     HandIntent,
     Health,
     Probe,
+    CalibrationCue,
 )
 AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
 TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
@@ -61,6 +63,7 @@ __all__ = [
     "AnyMessage",
     "ArmTruth",
     "BadMessage",
+    "CalibrationCue",
     "EmgBlock",
     "HandIntent",
     "HandTruth",

@@ -14,7 +14,7 @@ from common import keys
 from common.arm_model import SEGMENTS
 from common.dataset import Recording, list_recordings, load_recording
 from common.errors import UserError
-from common.messages import ArmTruth, EmgBlock, HandTruth, Header, ImuSample, Message, NDArray
+from common.messages import ArmTruth, CalibrationCue, EmgBlock, HandTruth, Header, ImuSample, Message, NDArray
 from common.playback import Player
 from common.rotations import matrix_to_quat
 from services.acquisition.config import AcquisitionConfig
@@ -50,9 +50,23 @@ class SyntheticSource:
         self.fs = cfg.emg_rate_hz
         self.emitted = 0
         self.finished = False
+        self._cued: set[float] = set()
 
     def start(self, t0_ns: int) -> None:
         self.t0_ns = t0_ns
+
+    def _cue(self, fr) -> Iterator[Out]:
+        """Cue the arm tracker 0.1 s before a calibration phase ends (the arm is still by then)."""
+        phase = self.op.script.scenario.phases[self.op.script.phase_at(fr.t_s)]
+        if phase.calibration is None or fr.onset_s in self._cued:
+            return
+        if fr.t_s >= fr.onset_s + phase.duration_s - 0.1:
+            self._cued.add(fr.onset_s)
+            stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
+            yield (
+                keys.CUE,
+                CalibrationCue(header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name),
+            )
 
     def due(self, now_ns: int) -> Iterator[Out]:
         bs = self.cfg.block_size
@@ -73,6 +87,7 @@ class SyntheticSource:
             self.emitted += bs
             for fr in frames:
                 yield from self._imu(fr)
+                yield from self._cue(fr)
 
     def _imu(self, fr) -> Iterator[Out]:
         stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)

@@ -1,0 +1,152 @@
+"""Sensor-to-link calibration from three postures of known joint angles (DESIGN §8), pure numpy.
+
+For a joint between a parent sensor P and a child sensor C, the link orientations are P·X and
+C·Y, so the joint rotation is Z = (P X)ᵀ (C Y). Two postures k, l eliminate Y:
+A X = X B with A = P_lᵀ C_l C_kᵀ P_k and B = Z_l Z_kᵀ. X follows from two such pairs by the
+log-map least squares of Park & Martin (1994): X = Ã B̃⁻¹ with Ã = [α₁ α₂ α₁×α₂], α = log A
+(B̃ likewise), projected onto SO(3); then Y = Cₖᵀ Pₖ X Zₖ, averaged over postures.
+Shoulder and elbow are solved together (the elbow's single axis cannot pin X on its own: it
+reuses the upper-arm Y of the shoulder solve), the wrist apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from common.arm_model import CALIBRATION_POSTURES_RAD, SEGMENTS, elbow, shoulder, wrist
+from common.errors import UserError
+from common.rotations import angle_between, log_so3
+
+MAX_CONDITION = 25.0  # above this, the postures are too alike to solve reliably
+MAX_RESIDUAL_DEG = 5.0  # a posture further than this from its known angles was not held as cued
+
+
+class CalibrationError(UserError):
+    pass
+
+
+def project_so3(M: np.ndarray) -> np.ndarray:
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt
+
+
+def mean_rotation(Rs: list[np.ndarray]) -> np.ndarray:
+    """Chordal L2 mean."""
+    return project_so3(np.sum(Rs, axis=0))
+
+
+def park_martin(A: list[np.ndarray], B: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Solve A_i X = X B_i from two pairs; return X and the worse condition number of Ã and B̃.
+
+    B̃ comes from the known postures; Ã from what the sensors saw: a subject who did not really
+    move between two postures makes Ã ill-conditioned even though B̃ is fine."""
+    a1, a2 = log_so3(A[0]), log_so3(A[1])
+    b1, b2 = log_so3(B[0]), log_so3(B[1])
+    At = np.column_stack([a1, a2, np.cross(a1, a2)])
+    Bt = np.column_stack([b1, b2, np.cross(b1, b2)])
+    cond = float(max(np.linalg.cond(At), np.linalg.cond(Bt)))
+    if not np.isfinite(cond) or cond > 1e12:
+        raise CalibrationError("calibration postures give parallel or zero rotations: cannot solve AX = XB")
+    return project_so3(At @ np.linalg.inv(Bt)), cond
+
+
+@dataclass
+class JointSolution:
+    X: np.ndarray  # parent sensor-to-link
+    Y: np.ndarray  # child sensor-to-link
+    condition: float
+    residual_deg: list[float]  # per posture: angle between predicted and known joint rotation
+
+
+def solve_joint(parent: list[np.ndarray], child: list[np.ndarray], Z: list[np.ndarray]) -> JointSolution:
+    """Three postures (parent sensor, child sensor, known joint rotation) → X, Y."""
+    pairs = [(0, 1), (0, 2)]
+    A = [parent[l].T @ child[l] @ child[k].T @ parent[k] for k, l in pairs]
+    B = [Z[l] @ Z[k].T for k, l in pairs]
+    X, cond = park_martin(A, B)
+    Y = mean_rotation([child[k].T @ parent[k] @ X @ Z[k] for k in range(len(Z))])
+    residual = [np.rad2deg(angle_between((parent[k] @ X).T @ (child[k] @ Y), Z[k])) for k in range(len(Z))]
+    return JointSolution(X, Y, cond, residual)
+
+
+@dataclass
+class Calibration:
+    """Sensor-to-link rotations per segment; the forearm has one per joint (elbow and wrist)."""
+
+    X: dict[str, np.ndarray]  # torso, upper_arm, forearm (elbow side), hand
+    forearm_wrist: np.ndarray  # forearm sensor-to-link from the wrist solve
+    condition: dict[str, float] = field(default_factory=dict)
+    residual_deg: dict[str, list[float]] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        from common.rotations import matrix_to_quat
+
+        return {
+            "version": 1,
+            "X_quat_wxyz": {s: matrix_to_quat(R).tolist() for s, R in self.X.items()},
+            "forearm_wrist_quat_wxyz": matrix_to_quat(self.forearm_wrist).tolist(),
+            "condition": self.condition,
+            "residual_deg": self.residual_deg,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> Calibration:
+        from common.rotations import quat_to_matrix
+
+        try:
+            X = {s: quat_to_matrix(np.array(q)) for s, q in d["X_quat_wxyz"].items()}
+            fw = quat_to_matrix(np.array(d["forearm_wrist_quat_wxyz"]))
+        except (KeyError, TypeError, ValueError) as e:
+            raise CalibrationError(f"calibration file is malformed ({type(e).__name__}: {e})") from None
+        if set(X) != set(SEGMENTS):
+            raise CalibrationError(f"calibration file must hold all of {SEGMENTS}, has {sorted(X)}")
+        return cls(
+            X=X, forearm_wrist=fw, condition=d.get("condition", {}), residual_deg=d.get("residual_deg", {})
+        )
+
+    @classmethod
+    def identity(cls) -> Calibration:
+        return cls(X={s: np.eye(3) for s in SEGMENTS}, forearm_wrist=np.eye(3))
+
+
+def calibrate(
+    postures: list[dict[str, np.ndarray]],
+    max_condition: float = MAX_CONDITION,
+    max_residual_deg: float = MAX_RESIDUAL_DEG,
+) -> Calibration:
+    """`postures[k][segment]` = sensor orientation held in CALIBRATION_POSTURES_RAD[k]."""
+    if len(postures) != len(CALIBRATION_POSTURES_RAD):
+        raise CalibrationError(f"need {len(CALIBRATION_POSTURES_RAD)} postures, got {len(postures)}")
+    q = CALIBRATION_POSTURES_RAD
+    S = {s: [p[s] for p in postures] for s in SEGMENTS}
+    sh = solve_joint(S["torso"], S["upper_arm"], [shoulder(qk) for qk in q])
+    # elbow: the upper arm's link frame is known from the shoulder solve
+    Z_el = [elbow(qk) for qk in q]
+    X_fore = mean_rotation([S["forearm"][k].T @ S["upper_arm"][k] @ sh.Y @ Z_el[k] for k in range(3)])
+    el_res = [
+        np.rad2deg(angle_between((S["upper_arm"][k] @ sh.Y).T @ (S["forearm"][k] @ X_fore), Z_el[k]))
+        for k in range(3)
+    ]
+    wr = solve_joint(S["forearm"], S["hand"], [wrist(qk) for qk in q])
+    cal = Calibration(
+        X={"torso": sh.X, "upper_arm": sh.Y, "forearm": X_fore, "hand": wr.Y},
+        forearm_wrist=wr.X,
+        condition={"shoulder": sh.condition, "wrist": wr.condition},
+        residual_deg={"shoulder": sh.residual_deg, "elbow": el_res, "wrist": wr.residual_deg},
+    )
+    for joint, cond in cal.condition.items():
+        if cond > max_condition:
+            raise CalibrationError(
+                f"{joint} calibration is ill-conditioned (condition number {cond:.1f} > {max_condition}): "
+                "the postures are too close to each other; hold them more distinctly and calibrate again"
+            )
+    for joint, res in cal.residual_deg.items():
+        if max(res) > max_residual_deg:
+            raise CalibrationError(
+                f"{joint} calibration residual {max(res):.1f}° > {max_residual_deg}°: a posture was not held "
+                "as cued (or a sensor slipped); calibrate again"
+            )
+    return cal

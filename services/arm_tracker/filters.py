@@ -1,0 +1,86 @@
+"""Joint-command filters (pure, streaming): the paper's 10 Hz low-pass and a lower-delay One-Euro."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+
+class LowPass:
+    """2nd-order Butterworth at `cutoff_hz` (the paper's 10 Hz): ~20 ms of group delay at 100 Hz."""
+
+    name = "lowpass"
+
+    def __init__(self, rate_hz: float, cutoff_hz: float = 10.0, n: int = 7) -> None:
+        self._sos = signal.butter(2, cutoff_hz, fs=rate_hz, output="sos")
+        self._zi: np.ndarray | None = None
+        self.n = n
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self._zi is None:  # start settled on the first value: no ramp from zero
+            self._zi = signal.sosfilt_zi(self._sos)[:, :, None] * x[None, None, :]
+        y, self._zi = signal.sosfilt(self._sos, x[None, :], axis=0, zi=self._zi)
+        return y[0]
+
+    def reset(self) -> None:
+        self._zi = None
+
+
+class OneEuro:
+    """One-Euro filter (Casiez et al. 2012): heavy smoothing when still, little lag when moving.
+
+    The cutoff rises with speed: f_c = min_cutoff + beta·|ẋ|, per joint.
+    """
+
+    name = "one_euro"
+
+    def __init__(
+        self, rate_hz: float, min_cutoff_hz: float = 1.5, beta: float = 0.5, d_cutoff_hz: float = 5.0
+    ) -> None:
+        self.dt = 1.0 / rate_hz
+        self.min_cutoff, self.beta, self.d_cutoff = min_cutoff_hz, beta, d_cutoff_hz
+        self._x: np.ndarray | None = None
+        self._dx: np.ndarray | None = None
+
+    def _alpha(self, cutoff: np.ndarray | float) -> np.ndarray | float:
+        tau = 1.0 / (2 * math.pi * cutoff)
+        return 1.0 / (1.0 + tau / self.dt)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self._x is None:
+            self._x, self._dx = x.copy(), np.zeros_like(x)
+            return x
+        dx = (x - self._x) / self.dt
+        a_d = self._alpha(self.d_cutoff)
+        self._dx = self._dx + a_d * (dx - self._dx)
+        cutoff = self.min_cutoff + self.beta * np.abs(self._dx)
+        self._x = self._x + self._alpha(cutoff) * (x - self._x)
+        return self._x
+
+    def reset(self) -> None:
+        self._x = self._dx = None
+
+
+class Passthrough:
+    name = "none"
+
+    def __init__(self, rate_hz: float) -> None:
+        pass
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return x
+
+    def reset(self) -> None:
+        pass
+
+
+FILTERS = {"lowpass": LowPass, "one_euro": OneEuro, "none": Passthrough}
+
+
+def make_filter(name: str, rate_hz: float):
+    try:
+        return FILTERS[name](rate_hz)
+    except KeyError:
+        raise ValueError(f"unknown filter {name!r}; choose one of {', '.join(FILTERS)}") from None

@@ -1,0 +1,36 @@
+"""Joint angles from calibrated segment orientations (pure): ZYX for shoulder and wrist, one angle
+for the elbow, continuity across ±π, and the robot's limits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.arm_model import JOINT_LIMITS_RAD
+from common.rotations import zyx_angles
+from services.arm_tracker.calibration import Calibration
+
+
+def joint_angles(S: dict[str, np.ndarray], cal: Calibration) -> np.ndarray:
+    """7 angles from world sensor orientations S[segment]."""
+    L_torso = S["torso"] @ cal.X["torso"]
+    L_upper = S["upper_arm"] @ cal.X["upper_arm"]
+    L_fore_elbow = S["forearm"] @ cal.X["forearm"]
+    L_fore_wrist = S["forearm"] @ cal.forearm_wrist
+    L_hand = S["hand"] @ cal.X["hand"]
+    sh = zyx_angles(L_torso.T @ L_upper)
+    Z_el = L_upper.T @ L_fore_elbow
+    el = np.arctan2(Z_el[0, 2], Z_el[0, 0])  # Ry(θ): [0,2] = sin θ, [0,0] = cos θ
+    wr = zyx_angles(L_fore_wrist.T @ L_hand)
+    return np.array([sh[0], sh[1], sh[2], el, wr[0], wr[1], wr[2]])
+
+
+def unwrap_like(q: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """Shift each angle by a multiple of 2π to stay closest to the previous output."""
+    if previous is None:
+        return q
+    return q + 2 * np.pi * np.round((previous - q) / (2 * np.pi))
+
+
+def clamp_to_limits(q: np.ndarray, limits: np.ndarray = JOINT_LIMITS_RAD) -> tuple[np.ndarray, np.ndarray]:
+    clamped = np.clip(q, limits[:, 0], limits[:, 1])
+    return clamped, clamped != q
