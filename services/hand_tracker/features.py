@@ -1,0 +1,80 @@
+"""Streaming sEMG features (pure, causal, state carried across blocks; DESIGN §8).
+
+Windows are defined in time, not samples, so a 200 Hz Myo recording and the 1 kHz synthetic
+stream go through the same code: band-pass 15 Hz to just below Nyquist, rectify, mean absolute
+value over 50 ms windows (for the classifier), and the L2 norm across channels averaged over
+250 ms (for the force estimators).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy import signal
+
+LOW_HZ = 15.0
+HIGH_FRACTION_OF_NYQUIST = 0.9
+
+
+def samples_for(seconds: float, rate_hz: float) -> int:
+    return max(1, round(seconds * rate_hz))
+
+
+class BandPass:
+    """4th-order Butterworth band-pass, 15 Hz to 0.9·Nyquist (450 Hz at 1 kHz, 90 Hz at 200 Hz)."""
+
+    def __init__(self, rate_hz: float, n_channels: int, low_hz: float = LOW_HZ) -> None:
+        high = HIGH_FRACTION_OF_NYQUIST * rate_hz / 2
+        self.sos = signal.butter(4, [low_hz, high], btype="bandpass", fs=rate_hz, output="sos")
+        self.zi = np.zeros((self.sos.shape[0], 2, n_channels))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y, self.zi = signal.sosfilt(self.sos, np.asarray(x, dtype=np.float64), axis=0, zi=self.zi)
+        return y
+
+
+class MovingAverage:
+    """Causal moving average over the last `n` rows, exact across block boundaries."""
+
+    def __init__(self, n: int, width: int) -> None:
+        self.n = n
+        self._tail = np.zeros((n, width))  # the last n inputs
+        self._filled = 0
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = x.reshape(len(x), -1)
+        buf = np.concatenate([self._tail, x])
+        c = np.cumsum(buf, axis=0)
+        out = (c[self.n :] - c[: -self.n]) / self.n
+        self._filled = min(self.n, self._filled + len(x))
+        self._tail = buf[-self.n :]
+        return out
+
+
+class Features(NamedTuple):
+    mav: np.ndarray  # (n, C) per-channel MAV over the classifier window (50 ms)
+    envelope: np.ndarray  # (n,) L2 norm across channels, averaged over the force window (250 ms)
+    mav_force: np.ndarray  # (n, C) per-channel MAV over the force window (the ridge model's input)
+
+
+class FeatureStream:
+    """One block in → per-sample features, all causal."""
+
+    def __init__(self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25) -> None:
+        self.rate_hz = rate_hz
+        self.n_channels = n_channels
+        self.bandpass = BandPass(rate_hz, n_channels)
+        self.mav = MovingAverage(samples_for(mav_s, rate_hz), n_channels)
+        self.envelope = MovingAverage(samples_for(envelope_s, rate_hz), 1)
+        self.mav_force = MovingAverage(samples_for(envelope_s, rate_hz), n_channels)
+
+    def __call__(self, block: np.ndarray) -> Features:
+        y = self.bandpass(block)
+        rect = np.abs(y)
+        return Features(self.mav(rect), self.envelope(np.linalg.norm(y, axis=1))[:, 0], self.mav_force(rect))
+
+
+def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25) -> Features:
+    """Whole-recording version of FeatureStream (the same causal filters, one call)."""
+    return FeatureStream(rate_hz, emg.shape[1], mav_s, envelope_s)(emg)

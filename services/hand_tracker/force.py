@@ -1,0 +1,179 @@
+"""Grasp-force estimators behind one interface (DESIGN §8), pure numpy.
+
+Input is the force envelope x (250 ms moving average of the L2 norm of the band-passed
+channels); output is newtons (or the recording's own units). `fit` takes a whole training
+trace, `estimate` runs causally sample by sample with the estimator's state (only the
+compensated model has any), so the same object serves offline evaluation and the live service.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+EPS = 1e-9
+
+
+class ForceEstimator:
+    name = "base"
+
+    def fit(self, x: np.ndarray, force: np.ndarray) -> ForceEstimator:
+        raise NotImplementedError
+
+    def curve(self, x: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def estimate(self, x: np.ndarray) -> np.ndarray:
+        """Causal estimate for consecutive envelope samples (stateless models: the curve)."""
+        return self.curve(x)
+
+    def reset(self) -> None:
+        pass
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, **{k: v for k, v in vars(self).items() if not k.startswith("_")}}
+
+
+class Polynomial(ForceEstimator):
+    def __init__(self, degree: int = 1, coef: list[float] | None = None) -> None:
+        self.degree = degree
+        self.coef = coef or []
+        self.name = {1: "linear", 2: "quadratic"}.get(degree, f"poly{degree}")
+
+    def fit(self, x, force):
+        self.coef = np.polyfit(x, force, self.degree).tolist()
+        return self
+
+    def curve(self, x):
+        return np.polyval(self.coef, x)
+
+
+class Logarithmic(ForceEstimator):
+    """R(x) = a·ln(x) + c (a·log_b is the same curve with another a)."""
+
+    name = "log"
+
+    def __init__(self, a: float = 0.0, c: float = 0.0, x_floor: float = EPS) -> None:
+        self.a, self.c, self.x_floor = a, c, x_floor
+
+    def fit(self, x, force):
+        self.x_floor = max(float(np.percentile(x, 1)), EPS)
+        A = np.column_stack([np.log(np.maximum(x, self.x_floor)), np.ones_like(x)])
+        self.a, self.c = (float(v) for v in np.linalg.lstsq(A, force, rcond=None)[0])
+        return self
+
+    def curve(self, x):
+        return self.a * np.log(np.maximum(x, self.x_floor)) + self.c
+
+    def slope(self, x: float) -> float:
+        return self.a / max(x, self.x_floor)
+
+
+@dataclass
+class CompensatorState:
+    state: str = "transient"  # "transient" | "steady"
+    x_star: float | None = None  # the last local maximum of the envelope
+
+
+class CompensatedLog(ForceEstimator):
+    """The paper's model: the log curve while force builds up, the tangent at the last local
+    maximum x* while a grip is held — so the estimate does not sink as the muscles fatigue.
+
+    State discriminator over the last N samples of Δx: rising with a zero-crossing rate below ε
+    is transient, anything else steady. Output clamped to [f_min, f_max] above the dead zone δ
+    (below it the hand is at rest: 0).
+    """
+
+    name = "log_compensated"
+
+    def __init__(self, window: int = 50, zcr_eps: float = 0.2, dead_zone: float | None = None,
+                 f_min: float = 0.0, f_max: float | None = None, base: Logarithmic | None = None) -> None:  # fmt: skip
+        self.window, self.zcr_eps = window, zcr_eps
+        self.dead_zone, self.f_min, self.f_max = dead_zone, f_min, f_max
+        self.base = base or Logarithmic()
+        self._st = CompensatorState()
+        self._hist: list[float] = []
+
+    def fit(self, x, force):
+        self.base.fit(x, force)
+        if self.dead_zone is None:  # below the envelope seen at near-zero force: rest
+            rest = x[force <= np.percentile(force, 5) + 1e-9]
+            self.dead_zone = float(np.median(rest)) if len(rest) else 0.0
+        if self.f_max is None:
+            self.f_max = float(np.max(force))
+        return self
+
+    def curve(self, x):
+        return self.base.curve(x)
+
+    def reset(self) -> None:
+        self._st = CompensatorState()
+        self._hist = []
+
+    @property
+    def state(self) -> CompensatorState:
+        return self._st
+
+    def step(self, x: float) -> float:
+        h = self._hist
+        h.append(x)
+        if len(h) > self.window + 1:
+            del h[0]
+        st = self._st
+        if len(h) > 2:
+            d = np.diff(h)
+            signs = np.sign(d[d != 0])
+            zcr = float(np.mean(signs[1:] != signs[:-1])) if len(signs) > 1 else 0.0
+            rising = h[-1] > h[0]
+            st.state = "transient" if rising and zcr < self.zcr_eps else "steady"
+        if st.state == "transient" or st.x_star is None:
+            st.x_star = x if st.x_star is None or st.state == "transient" else st.x_star
+            f = float(self.base.curve(np.array([x]))[0])
+        else:
+            xs = st.x_star
+            f = float(self.base.curve(np.array([xs]))[0]) + self.base.slope(xs) * (x - xs)
+        if x < (self.dead_zone or 0.0):
+            st.x_star = None
+            return 0.0
+        return min(max(f, self.f_min), self.f_max if self.f_max is not None else math.inf)
+
+    def estimate(self, x):
+        return np.array([self.step(float(v)) for v in x])
+
+
+class Ridge(ForceEstimator):
+    """Ridge regression on per-channel MAVs (the dataset README's 0.84 reference)."""
+
+    name = "ridge_mav"
+
+    def __init__(self, alpha: float = 1.0) -> None:
+        self.alpha = alpha
+
+    def fit(self, X, force):
+        X = np.atleast_2d(X)
+        self.mean, self.scale = X.mean(axis=0), X.std(axis=0) + 1e-12
+        Z = np.column_stack([(X - self.mean) / self.scale, np.ones(len(X))])
+        reg = self.alpha * np.eye(Z.shape[1])
+        reg[-1, -1] = 0
+        self.w = np.linalg.solve(Z.T @ Z + reg, Z.T @ force)
+        return self
+
+    def curve(self, X):
+        X = np.atleast_2d(X)
+        return np.column_stack([(X - self.mean) / self.scale, np.ones(len(X))]) @ self.w
+
+
+def make_estimator(name: str, rate_hz: float = 1000.0) -> ForceEstimator:
+    if name == "linear":
+        return Polynomial(1)
+    if name == "quadratic":
+        return Polynomial(2)
+    if name == "log":
+        return Logarithmic()
+    if name == "log_compensated":
+        return CompensatedLog(window=max(3, round(0.05 * rate_hz)))
+    if name == "ridge_mav":
+        return Ridge()
+    raise ValueError(f"unknown force estimator {name!r}")
