@@ -32,6 +32,7 @@ from common.config import section
 from common.messages import Health
 
 PR_SET_PDEATHSIG = 1
+USER_ERROR_EXIT = 2  # `myolink` exits with 2 on a configuration or input error
 
 
 class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
@@ -179,6 +180,9 @@ class Supervisor:
             child.log_file.close()
         policy = self.up.restart
         wants = policy == "always" or (policy == "on-failure" and rc != 0)
+        if rc == USER_ERROR_EXIT:  # bad config or data: restarting cannot help, the log says why
+            self.event("gave_up", child.name, reason=f"configuration or input error, see {child.log_path}")
+            return
         if self.stopping or not wants:
             return
         if child.restarts >= self.up.max_restarts:

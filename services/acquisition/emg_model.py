@@ -24,6 +24,7 @@ class EmgModelConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     full_scale_mv: float = 1.0  # RMS at full activation
     log_beta: float = 12.0  # curvature of the force–activation curve
     open_activation: float = 0.35
+    grasp_shape_activation: float = 0.12  # shaping the hand for a grasp activates before force builds
     rest_activation: float = 0.02
     activation_tau_s: float = 0.04  # muscle activation dynamics
     electromechanical_delay_s: float = 0.03  # EMG leads force
@@ -92,7 +93,8 @@ class EmgGenerator:
             return self.cfg.open_activation
         if gesture == "rest":
             return 0.0
-        return float(activation_for_force(np.array([force_n]), gesture, self.cfg.log_beta)[0])
+        a = float(activation_for_force(np.array([force_n]), gesture, self.cfg.log_beta)[0])
+        return max(a, self.cfg.grasp_shape_activation)
 
     def generate(
         self, first_index: int, gestures: list[str], lead_force_n: np.ndarray, holding: np.ndarray

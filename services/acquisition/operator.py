@@ -16,7 +16,7 @@ from common.arm_model import N_JOINTS, segment_orientations
 from common.rotations import rx, ry, rz
 from services.acquisition.emg_model import EmgGenerator, EmgModelConfig
 from services.acquisition.imu_model import ImuArray, ImuModelConfig
-from services.acquisition.scenario import Script, load_scenario
+from services.acquisition.scenario import Scenario, Script, load_scenario
 
 HOLD_SLOPE_N_S = 0.3  # |dF/dt| below this (and F > 1 N) counts as holding a constant force
 
@@ -46,10 +46,11 @@ class ImuFrame:
 
 
 class SyntheticOperator:
-    def __init__(self, cfg: SyntheticConfig) -> None:
+    def __init__(self, cfg: SyntheticConfig, scenario: Scenario | None = None) -> None:
+        """`scenario` overrides cfg.scenario (a protocol built in code, e.g. a training session)."""
         self.cfg = cfg
         rng = np.random.default_rng(cfg.seed)
-        self.script = Script(load_scenario(cfg.scenario), loop=cfg.loop)
+        self.script = Script(scenario or load_scenario(cfg.scenario), loop=cfg.loop)
         self.emg_rate_hz = cfg.emg.rate_hz
         self.imu_rate_hz = cfg.imu.rate_hz
         self.n_channels = cfg.emg.n_channels

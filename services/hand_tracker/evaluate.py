@@ -163,7 +163,9 @@ def confusion(true: list[str], pred: list[str], classes: list[str]) -> dict[str,
     return out
 
 
-def decision_delay_ms(decisions: list[str], label: str, idx: np.ndarray, fs: float, window_s: float, stable: int):
+def decision_delay_ms(
+    decisions: list[str], label: str, idx: np.ndarray, fs: float, window_s: float, stable: int
+):
     for i in range(len(decisions) - stable + 1):
         if all(d == label for d in decisions[i : i + stable]):
             return float(idx[i] / fs * 1e3 - window_s * 1e3 * 0)  # from the trial start (the cue)

@@ -61,7 +61,9 @@ class Features(NamedTuple):
 class FeatureStream:
     """One block in → per-sample features, all causal."""
 
-    def __init__(self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25) -> None:
+    def __init__(
+        self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25
+    ) -> None:
         self.rate_hz = rate_hz
         self.n_channels = n_channels
         self.bandpass = BandPass(rate_hz, n_channels)

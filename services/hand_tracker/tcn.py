@@ -82,7 +82,9 @@ def train(inputs: list[tuple[np.ndarray, np.ndarray]], epochs: int = 30, seed: i
     model = build(inputs[0][0].shape[1])
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     rng = np.random.default_rng(seed)
-    pieces = [(x[i : i + chunk], f[i : i + chunk]) for x, f in inputs for i in range(0, len(x) - chunk, chunk // 2)]
+    pieces = [
+        (x[i : i + chunk], f[i : i + chunk]) for x, f in inputs for i in range(0, len(x) - chunk, chunk // 2)
+    ]
     it = range(epochs)
     if progress:
         from tqdm import tqdm
@@ -108,7 +110,9 @@ def export(model) -> dict[str, np.ndarray]:
         for j, (conv, bn) in enumerate(((blk.c1, blk.b1), (blk.c2, blk.b2))):
             scale = (bn.weight / (bn.running_var + bn.eps).sqrt()).detach().numpy()
             out[f"b{i}c{j}.w"] = conv.conv.weight.detach().numpy() * scale[:, None, None]
-            out[f"b{i}c{j}.b"] = (conv.conv.bias.detach().numpy() - bn.running_mean.numpy()) * scale + bn.bias.detach().numpy()
+            out[f"b{i}c{j}.b"] = (
+                conv.conv.bias.detach().numpy() - bn.running_mean.numpy()
+            ) * scale + bn.bias.detach().numpy()
         if blk.skip is not None:
             out[f"b{i}skip.w"] = blk.skip.weight.detach().numpy()[:, :, 0]
             out[f"b{i}skip.b"] = blk.skip.bias.detach().numpy()
@@ -165,7 +169,9 @@ def leave_one_group_out(recs: list[Recording], epochs: int = 30) -> dict:
             r2s.append(r2_score(f[RECEPTIVE_FIELD:], p[RECEPTIVE_FIELD:]))
             prmses.append(prmse(f[RECEPTIVE_FIELD:], p[RECEPTIVE_FIELD:]))
     out = summarise(r2s, prmses)
-    out["protocol"] = f"leave-one-group-out over {len(by_group)} groups, {epochs} epochs, force normalised per recording"
+    out["protocol"] = (
+        f"leave-one-group-out over {len(by_group)} groups, {epochs} epochs, force normalised per recording"
+    )
     return out
 
 

@@ -1,0 +1,198 @@
+"""`myolink train gesture|force` and `myolink eval force|gesture` (wired into common/cli.py)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+
+from common.dataset import list_recordings, load_recording
+from common.errors import UserError
+
+
+def train_gesture(args: argparse.Namespace) -> dict:
+    from services.hand_tracker.training import Session, fit_gesture, synthetic_session
+
+    if args.data:
+        recs = [load_recording(p) for p in list_recordings(args.data)]
+        recs = [r for r in recs if r.label and "_test_" not in r.name]
+        if not recs:
+            raise UserError(f"{args.data}: no labelled training recordings")
+        emg = np.concatenate([r.emg.astype(np.float64) for r in recs])
+        labels = np.concatenate([[r.label] * len(r.emg) for r in recs])
+        settled = np.concatenate([np.arange(len(r.emg)) >= 0.3 * r.fs for r in recs])
+        session = Session(emg, recs[0].fs, labels, np.full(len(emg), np.nan), settled)
+    elif args.live:
+        session = live_session(args)
+    else:
+        session = synthetic_session(seed=args.seed, n_channels=args.channels)
+    model = fit_gesture(session, window_s=args.window_ms / 1e3, seed=args.seed)
+    path = model.save(args.out)
+    return {
+        "model": str(path),
+        "classes": model.elm.classes,
+        "n_channels": model.n_channels,
+        "rate_hz": model.rate_hz,
+    }
+
+
+def live_session(args: argparse.Namespace):
+    """The cued protocol against a live or replayed `sensors/emg` stream, cues on the terminal."""
+    from tqdm import tqdm
+
+    from common import keys
+    from common.bus import Bus, BusConfig
+    from common.config import load_tree, section
+    from common.messages import EmgBlock
+    from services.hand_tracker.training import Session, cued_protocol
+
+    tree = load_tree(args.config, args.set)
+    cues = cued_protocol(seed=args.seed)
+    blocks: list[tuple[float, np.ndarray, float]] = []
+    with Bus(section(tree, "bus", BusConfig), rig=str(tree.get("rig", "default")), service="trainer") as bus:
+        t0 = time.monotonic()
+        bus.subscribe(
+            keys.EMG, EmgBlock, lambda m: blocks.append((time.monotonic() - t0, m.array(), m.rate_hz))
+        )
+        total = cues[-1].start_s + cues[-1].hold_s + 3.0
+        with tqdm(total=round(total), unit="s", desc="cued session") as bar:
+            while (now := time.monotonic() - t0) < total:
+                cue = next((c for c in cues if c.start_s <= now < c.start_s + c.hold_s), None)
+                bar.set_postfix_str(f"HOLD {cue.gesture.upper()}" if cue else "rest")
+                bar.update(round(now) - bar.n)
+                time.sleep(0.1)
+    if not blocks:
+        raise UserError("no sEMG arrived during the session: is acquisition running on this rig?")
+    emg = np.concatenate([b for _, b, _ in blocks])
+    t = np.concatenate([np.full(len(b), ts) for ts, b, _ in blocks])
+    labels = np.array(["rest"] * len(emg), dtype=object)
+    settled = np.ones(len(emg), bool)
+    for c in cues:
+        sel = (t >= c.start_s) & (t < c.start_s + c.hold_s)
+        labels[sel] = c.gesture
+        settled &= ~((t >= c.start_s) & (t < c.start_s + 0.3)) & ~(
+            (t >= c.start_s + c.hold_s) & (t < c.start_s + c.hold_s + 0.3)
+        )
+    return Session(emg, blocks[0][2], labels.astype(str), np.full(len(emg), np.nan), settled)
+
+
+def train_force(args: argparse.Namespace) -> dict:
+    from services.hand_tracker.training import fit_force, synthetic_session
+
+    if args.model == "tcn":
+        from services.hand_tracker import tcn
+
+        if not args.data:
+            raise UserError("the TCN trains on recordings: --data DIR (interchange format with force)")
+        recs = [r for r in (load_recording(p) for p in list_recordings(args.data)) if r.force is not None]
+        model = tcn.train([tcn.tcn_inputs(r) for r in recs], epochs=args.epochs, progress=True)
+        weights = tcn.export(model)
+        path = tcn.save_model(Path(args.out).with_suffix(".npz"), weights, recs[0].n_channels)
+        return {"model": str(path), "kind": "tcn", "timing": tcn.time_inference(weights, model)}
+    session = synthetic_session(seed=args.seed, n_channels=args.channels)
+    model = fit_force(session)
+    path = model.save(args.out)
+    return {"model": str(path), "kind": model.kind, "grasps": sorted(model.per_grasp)}
+
+
+def eval_force(args: argparse.Namespace) -> dict:
+    if args.synthetic:
+        from services.hand_tracker.evaluate_synthetic import evaluate_synthetic
+
+        return evaluate_synthetic()
+    from services.hand_tracker.evaluate import evaluate_force, plot_force
+
+    random.seed(0)
+    result, sample = evaluate_force(args.data, with_tcn=not args.no_tcn, tcn_epochs=args.tcn_epochs)
+    out = Path(args.out)
+    result["plot"] = str(plot_force(sample, out.with_suffix(".png")))
+    if not args.no_tcn:
+        from services.hand_tracker import tcn
+
+        recs = [r for r in (load_recording(p) for p in list_recordings(args.data)) if r.force is not None]
+        model = tcn.train([tcn.tcn_inputs(r) for r in recs[:4]], epochs=1)
+        result["tcn_inference"] = tcn.time_inference(tcn.export(model), model)
+    return result
+
+
+def eval_gesture(args: argparse.Namespace) -> dict:
+    if args.synthetic:
+        from services.hand_tracker.evaluate_synthetic import evaluate_synthetic
+
+        r = evaluate_synthetic()
+        return {k: r[k] for k in ("accuracy", "accuracy_note", "decision_delay_ms")}
+    from services.hand_tracker.evaluate import evaluate_gesture
+
+    return evaluate_gesture(args.data, window_s=args.window_ms / 1e3)
+
+
+def write(result: dict, args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2) if getattr(args, "json", False) else _brief(result))
+
+
+def _brief(result: dict) -> str:
+    if "models" in result:
+        lines = [f"{n:<16} r² mean {m['r2_mean']:.3f}  median {m['r2_median']:.3f}  %RMSE {m['prmse_mean']:.1f}"
+                 for n, m in result["models"].items()]  # fmt: skip
+        return "\n".join([*lines, f"best: {result['best']}   plot: {result.get('plot')}"])
+    return json.dumps(result, indent=2)
+
+
+def add_commands(sub) -> None:
+    train = sub.add_parser("train", help="train hand-tracker models").add_subparsers(
+        dest="train", required=True
+    )
+    p = train.add_parser(
+        "gesture", help="ELM gesture model: synthetic cued session (default), --data or --live"
+    )
+    p.add_argument("--data", help="labelled recordings (interchange format); *_test_* files are left out")
+    p.add_argument("--live", action="store_true", help="cued session against sensors/emg on the bus")
+    p.add_argument("--config", "-c")
+    p.add_argument("--set", "-s", action="append", default=[])
+    p.add_argument("--window-ms", type=float, default=50.0)
+    p.add_argument("--channels", type=int, default=8)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--out", default="runs/models/gesture.json")
+    p.set_defaults(func=lambda a: (print(json.dumps(train_gesture(a), indent=2)), 0)[1])
+    p = train.add_parser(
+        "force", help="force model: compensated log per grasp (synthetic) or the TCN (--model tcn --data)"
+    )
+    p.add_argument("--data")
+    p.add_argument("--model", default="log_compensated", choices=["log_compensated", "tcn"])
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--channels", type=int, default=8)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--out", default="runs/models/force.json")
+    p.set_defaults(func=lambda a: (print(json.dumps(train_force(a), indent=2)), 0)[1])
+
+
+def add_eval_commands(ev) -> None:
+    p = ev.add_parser("force", help="force estimators: r², %RMSE per model (+ PNG)")
+    p.add_argument("--data", help="interchange folder with force (e.g. an imported grip-force-myo-fsr)")
+    p.add_argument(
+        "--synthetic", action="store_true", help="the synthetic operator: fatigue hold, steady error"
+    )
+    p.add_argument("--no-tcn", action="store_true")
+    p.add_argument("--tcn-epochs", type=int, default=30)
+    p.add_argument("--out", default="runs/eval/force.json")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: (_need_data(a), write(eval_force(a), a), 0)[2])
+    p = ev.add_parser("gesture", help="ELM classifier: balanced accuracy, confusion, decision delay")
+    p.add_argument("--data")
+    p.add_argument("--synthetic", action="store_true")
+    p.add_argument("--window-ms", type=float, default=50.0)
+    p.add_argument("--out", default="runs/eval/gesture.json")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: (_need_data(a), write(eval_gesture(a), a), 0)[2])
+
+
+def _need_data(args: argparse.Namespace) -> None:
+    if not args.synthetic and not args.data:
+        raise UserError("give --data DIR (interchange format) or --synthetic")

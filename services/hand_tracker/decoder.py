@@ -1,0 +1,88 @@
+"""sEMG blocks → hand intent, causally (pure): what the service runs on every block.
+
+Gesture: log-MAV → ELM → majority vote, gated by an activity threshold (below it: rest).
+Force: the envelope through the current grasp's estimator, clamped to [0, f_max]; 0 unless the
+gesture is a grasp. Channel health: a flat (dead) or saturated channel is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.hand_tracker.features import FeatureStream
+from services.hand_tracker.models import ForceModel, GestureModel
+from services.hand_tracker.voting import MajorityVote
+
+GRASP_FORCE_MAX_N = {"power": 35.0, "pinch": 15.0}
+
+
+@dataclass
+class Intent:
+    gesture: str
+    probabilities: dict[str, float]
+    force_n: float
+    estimator_state: str
+    x_star: float | None
+
+
+class ChannelMonitor:
+    """Flat (std ≈ 0) or saturated (stuck at the stream's extreme) channels over the last second."""
+
+    def __init__(
+        self, rate_hz: float, n_channels: int, flat_std: float = 1e-6, saturated_fraction: float = 0.2
+    ) -> None:
+        self.n = max(1, int(rate_hz))
+        self.buf = np.zeros((0, n_channels))
+        self.flat_std, self.saturated_fraction = flat_std, saturated_fraction
+        self.flat: list[int] = []
+        self.saturated: list[int] = []
+
+    def __call__(self, block: np.ndarray) -> None:
+        self.buf = np.concatenate([self.buf, block])[-self.n :]
+        if len(self.buf) < self.n:
+            return
+        self.flat = [int(c) for c in np.flatnonzero(self.buf.std(axis=0) < self.flat_std)]
+        peak = np.abs(self.buf).max(axis=0)
+        at_peak = (np.abs(self.buf) >= 0.999 * peak[None, :]) & (peak[None, :] > 0)
+        self.saturated = [int(c) for c in np.flatnonzero(at_peak.mean(axis=0) > self.saturated_fraction)]
+
+
+class IntentDecoder:
+    def __init__(self, gesture: GestureModel, force: ForceModel, vote: int = 5) -> None:
+        self.gesture_model, self.force_model = gesture, force
+        self.features = FeatureStream(gesture.rate_hz, gesture.n_channels, mav_s=gesture.window_s)
+        self.vote = MajorityVote(vote)
+        self.monitor = ChannelMonitor(gesture.rate_hz, gesture.n_channels)
+        self._grasp: str | None = None
+
+    def __call__(self, block: np.ndarray) -> Intent:
+        self.monitor(block)
+        f = self.features(block)
+        mav = f.mav[-1]
+        elm = self.gesture_model.elm
+        if mav.sum() < self.gesture_model.rest_threshold:
+            raw, probs = "rest", {c: float(c == "rest") for c in elm.classes}
+        else:
+            p = elm.probabilities(np.log(mav + 1e-6))[0]
+            raw, probs = (
+                elm.classes[int(np.argmax(p))],
+                {c: float(v) for c, v in zip(elm.classes, p, strict=True)},
+            )
+        gesture = self.vote(raw)
+        force, state, x_star = 0.0, "", None
+        est = self.force_model.per_grasp.get(gesture)
+        if est is not None:
+            if gesture != self._grasp:
+                est.reset()
+            out = est.estimate(f.envelope)
+            force = float(out[-1])
+            st = getattr(est, "state", None)
+            if st is not None:
+                state, x_star = st.state, st.x_star
+        self._grasp = gesture if est is not None else None
+        if not np.isfinite(force):
+            force = 0.0
+        force = min(max(force, 0.0), GRASP_FORCE_MAX_N.get(gesture, 0.0))
+        return Intent(gesture, probs, force, state, x_star)

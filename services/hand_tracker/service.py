@@ -1,0 +1,84 @@
+"""Hand tracker: `sensors/emg` → `hand/intent` once per sEMG block (200 Hz at the default 5-sample blocks).
+
+Computed in the subscription callback, so an intent leaves as soon as its block is in. Models
+are loaded and checked at start: a missing, corrupt or mismatched model stops the service with
+one clear line.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from common import keys
+from common.messages import EmgBlock, HandIntent, Header
+from common.service import Service
+from services.hand_tracker.config import HandTrackerConfig
+from services.hand_tracker.decoder import IntentDecoder
+from services.hand_tracker.models import ForceModel, GestureModel, ModelError
+
+
+class HandTrackerService(Service[HandTrackerConfig]):
+    name = "hand_tracker"
+    config_type = HandTrackerConfig
+
+    def start(self) -> None:
+        c = self.config
+        gesture = GestureModel.load(c.gesture_model, c.n_channels)
+        force = ForceModel.load(c.force_model, c.n_channels)
+        self.decoder = IntentDecoder(gesture, force, vote=c.vote)
+        self.rate_hz = gesture.rate_hz
+        self._lock = threading.Lock()
+        self._stale = True
+        self.last_intent: HandIntent | None = None
+        self._pub = self.bus.publisher(keys.HAND_INTENT)
+        self._sub = self.bus.subscribe(keys.EMG, EmgBlock, self._on_emg)
+
+    def _on_emg(self, msg: EmgBlock) -> None:
+        block = msg.array()
+        if block.shape[1] != self.config.n_channels:
+            self.bus.reject("channels", keys.EMG, ModelError(
+                f"block has {block.shape[1]} channels, the models expect {self.config.n_channels}"))  # fmt: skip
+            return
+        if abs(msg.rate_hz - self.rate_hz) > 1e-6 * self.rate_hz:
+            self.bus.reject(
+                "rate", keys.EMG, f"block at {msg.rate_hz} Hz, models trained at {self.rate_hz} Hz"
+            )
+            return
+        with self._lock:
+            it = self.decoder(block)
+        intent = HandIntent(
+            header=Header.derived_from(msg.header),
+            gesture=it.gesture,
+            force_n=it.force_n,
+            probabilities=it.probabilities,
+            estimator_state=it.estimator_state,
+            x_star=it.x_star,
+        )
+        self._pub.put(intent)
+        self.last_intent = intent
+
+    def step(self, now_ns: int) -> None:
+        age = self._sub.age_ns(now_ns)
+        stale = age is None or age > self.config.max_input_age_ms * 1e6
+        if stale and not self._stale:
+            self.log.warning("sEMG input stale: no intents until it returns")
+        self._stale = stale
+
+    def status(self) -> str:
+        m = self.decoder.monitor
+        return "degraded" if self._stale or m.flat or m.saturated else "ok"
+
+    def notes(self) -> list[str]:
+        m = self.decoder.monitor
+        out = []
+        if self._stale:
+            out.append("stale input: no sEMG")
+        if m.flat:
+            out.append(f"flat (dead) channels: {m.flat}")
+        if m.saturated:
+            out.append(f"saturated channels: {m.saturated}")
+        return out
+
+    def gauges(self) -> dict[str, float]:
+        m = self.decoder.monitor
+        return {"flat_channels": float(len(m.flat)), "saturated_channels": float(len(m.saturated))}
