@@ -28,24 +28,32 @@ class Intent:
 
 
 class ChannelMonitor:
-    """Flat (std ≈ 0) or saturated (stuck at the stream's extreme) channels over the last second."""
+    """Flat (std ≈ 0) or saturated (stuck at the stream's extreme) channels, judged once per second.
+
+    Checking every block cost more than the rest of the decoder together, so blocks are
+    collected and the verdict refreshed when a second's worth has arrived.
+    """
 
     def __init__(
         self, rate_hz: float, n_channels: int, flat_std: float = 1e-6, saturated_fraction: float = 0.2
     ) -> None:
         self.n = max(1, int(rate_hz))
-        self.buf = np.zeros((0, n_channels))
+        self._blocks: list[np.ndarray] = []
+        self._count = 0
         self.flat_std, self.saturated_fraction = flat_std, saturated_fraction
         self.flat: list[int] = []
         self.saturated: list[int] = []
 
     def __call__(self, block: np.ndarray) -> None:
-        self.buf = np.concatenate([self.buf, block])[-self.n :]
-        if len(self.buf) < self.n:
+        self._blocks.append(block)
+        self._count += len(block)
+        if self._count < self.n:
             return
-        self.flat = [int(c) for c in np.flatnonzero(self.buf.std(axis=0) < self.flat_std)]
-        peak = np.abs(self.buf).max(axis=0)
-        at_peak = (np.abs(self.buf) >= 0.999 * peak[None, :]) & (peak[None, :] > 0)
+        buf = np.concatenate(self._blocks)
+        self._blocks, self._count = [], 0
+        self.flat = [int(c) for c in np.flatnonzero(buf.std(axis=0) < self.flat_std)]
+        peak = np.abs(buf).max(axis=0)
+        at_peak = (np.abs(buf) >= 0.999 * peak[None, :]) & (peak[None, :] > 0)
         self.saturated = [int(c) for c in np.flatnonzero(at_peak.mean(axis=0) > self.saturated_fraction)]
 
 

@@ -1,0 +1,120 @@
+"""Hand-tracker building blocks against closed forms."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from services.hand_tracker.decoder import ChannelMonitor, IntentDecoder
+from services.hand_tracker.elm import ExtremeLearningMachine
+from services.hand_tracker.features import BandPass, MovingAverage, features_of
+from services.hand_tracker.force import CompensatedLog, Logarithmic
+from services.hand_tracker.models import ForceModel, GestureModel, ModelError
+from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
+from services.hand_tracker.voting import MajorityVote
+
+
+@given(st.lists(st.integers(1, 40), min_size=1, max_size=12))
+def test_moving_average_is_exact_across_any_block_boundaries(sizes):
+    x = np.random.default_rng(len(sizes)).standard_normal((sum(sizes), 3))
+    ma = MovingAverage(7, 3)
+    out, i = [], 0
+    for n in sizes:
+        out.append(ma(x[i : i + n]))
+        i += n
+    padded = np.concatenate([np.zeros((7, 3)), x])
+    expected = np.array([padded[k + 1 : k + 8].mean(axis=0) for k in range(len(x))])
+    assert np.allclose(np.concatenate(out), expected)
+
+
+def test_streaming_band_pass_equals_one_pass_and_scales_with_the_rate():
+    x = np.random.default_rng(0).standard_normal((2000, 4))
+    a = BandPass(1000.0, 4)
+    blocks = np.concatenate([a(x[i : i + 5]) for i in range(0, 2000, 5)])
+    assert np.allclose(blocks, BandPass(1000.0, 4)(x))
+    # windows are in time: a 200 Hz recording gets 10-sample MAV and 50-sample envelope windows
+    f = features_of(np.ones((100, 2)), 200.0)
+    assert f.mav.shape == (100, 2) and f.envelope.shape == (100,)
+
+
+def test_elm_separates_separable_classes_and_is_seeded():
+    rng = np.random.default_rng(0)
+    X = np.concatenate([rng.normal(c, 0.1, (200, 4)) for c in (0.0, 1.0, 2.0)])
+    y = ["a"] * 200 + ["b"] * 200 + ["c"] * 200
+    m1 = ExtremeLearningMachine(10, seed=3).fit(X, y)
+    assert np.mean(m1.predict(X) == np.array(y)) > 0.99
+    m2 = ExtremeLearningMachine(10, seed=3).fit(X, y)
+    assert np.array_equal(m1.centres, m2.centres)
+    assert m1.centres.shape == (30, 4)  # 10 hidden units per class
+    back = ExtremeLearningMachine.from_dict(json.loads(json.dumps(m1.to_dict())))
+    assert np.allclose(back.scores(X[:5]), m1.scores(X[:5]))
+
+
+def test_majority_vote():
+    v = MajorityVote(5)
+    assert [v(d) for d in "aabbb"] == ["a", "a", "a", "b", "b"]  # a tie goes to the newest
+
+
+def test_compensation_keeps_the_force_from_sinking_as_the_envelope_fatigues():
+    log = Logarithmic(a=10.0, c=30.0, x_floor=1e-3)
+    comp = CompensatedLog(window=50, base=Logarithmic(10.0, 30.0, 1e-3), dead_zone=0.01, f_max=35.0)
+    rise = np.linspace(0.05, 0.5, 300)  # transient: follows the log curve
+    hold = 0.5 * np.exp(-0.02 * np.arange(2000) / 100) + 0.002 * np.random.default_rng(1).standard_normal(
+        2000
+    )
+    out = comp.estimate(np.concatenate([rise, hold]))
+    assert out[299] == pytest.approx(log.curve(np.array([0.5]))[0], rel=0.05)
+    drop_log = log.curve(np.array([0.5]))[0] - log.curve(hold[-100:]).mean()
+    drop_comp = out[299] - out[-100:].mean()
+    assert comp.state.state == "steady" and comp.state.x_star is not None
+    # steady state follows the tangent at x*: R(x*) + R'(x*)(x - x*), which lies above the log curve
+    x_star = comp.state.x_star
+    tangent_drop = 10.0 / x_star * (x_star - hold[-100:].mean())
+    assert drop_comp == pytest.approx(tangent_drop, rel=0.05)
+    assert 0 <= drop_comp < drop_log
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    s = synthetic_session(seed=1)
+    d = tmp_path_factory.mktemp("models")
+    return fit_gesture(s).save(d / "gesture.json"), fit_force(s).save(d / "force.json")
+
+
+@settings(max_examples=30, deadline=None)
+@given(arrays(np.float32, (5, 8), elements=st.floats(-1e6, 1e6, width=32)))
+def test_force_output_is_never_nan_and_always_inside_its_limits(models, block):
+    dec = IntentDecoder(GestureModel.load(models[0]), ForceModel.load(models[1]))
+    for _ in range(3):
+        it = dec(block)
+        assert np.isfinite(it.force_n) and 0.0 <= it.force_n <= 35.0
+        assert it.gesture in ("rest", "power", "pinch", "open")
+
+
+def test_model_files_missing_corrupt_or_for_another_channel_count(models, tmp_path):
+    with pytest.raises(ModelError, match="does not exist: train one with `myolink train gesture`"):
+        GestureModel.load(tmp_path / "nope.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ModelError, match="corrupt"):
+        ForceModel.load(bad)
+    with pytest.raises(ModelError, match="trained for 8 channels, the stream has 4"):
+        GestureModel.load(models[0], n_channels=4)
+    with pytest.raises(ModelError, match="is not a force model"):
+        ForceModel.load(models[0])
+
+
+def test_flat_and_saturated_channels_are_detected():
+    mon = ChannelMonitor(1000.0, 4)
+    rng = np.random.default_rng(0)
+    for _ in range(250):
+        b = rng.standard_normal((5, 4))
+        b[:, 1] = 0.0  # dead electrode
+        b[:, 3] = np.clip(b[:, 3] * 50, -1, 1)  # amplifier rails
+        mon(b)
+    assert mon.flat == [1] and mon.saturated == [3]

@@ -1,0 +1,89 @@
+"""The hand tracker as a real process over zenoh."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from common import keys
+from common.clock import now_ns
+from common.messages import EmgBlock, HandIntent, Header, NDArray
+from tests.procs import REPO, wait_until
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def model_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("models")
+    for kind in ("gesture", "force"):
+        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(d / f"{kind}.json")],
+                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
+    return d / "gesture.json", d / "force.json"
+
+
+def alive_set(hub) -> set[str]:
+    alive: set[str] = set()
+    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
+    return alive
+
+
+def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, model_files):
+    intents: list[HandIntent] = []
+    hub.bus.subscribe(keys.HAND_INTENT, HandIntent, intents.append)
+    alive = alive_set(hub)
+    g, f = model_files
+    hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"',
+              log=tmp_path / "hand.log")  # fmt: skip
+    wait_until(lambda: "hand_tracker" in alive, 30, "hand tracker alive")
+    hub.spawn("acquisition", "acquisition.wait_for_subscriber_s=5")
+    wait_until(lambda: len(intents) > 4000, 60, "20 s of intents")  # the reach and the power grasp
+    span_s = (intents[-1].header.stamp_ns - intents[0].header.stamp_ns) / 1e9
+    assert len(intents) / span_s >= 100.0
+    assert all(np.isfinite(i.force_n) and 0 <= i.force_n <= 35 for i in intents)
+    assert {"open", "power"} <= {i.gesture for i in intents}
+    assert intents[-1].header.origin[0].stream == keys.EMG
+
+
+def test_a_dead_channel_shows_in_health(hub, tmp_path, model_files):
+    alive = alive_set(hub)
+    g, f = model_files
+    hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"')
+    wait_until(lambda: "hand_tracker" in alive, 30, "hand tracker alive")
+    pub = hub.bus.publisher(keys.EMG)
+    rng = np.random.default_rng(0)
+    for _ in range(600):
+        x = (0.05 * rng.standard_normal((5, 8))).astype(np.float32)
+        x[:, 2] = 0.0
+        pub.put(EmgBlock(header=Header(stamp_ns=now_ns()), rate_hz=1000.0, samples=NDArray.from_numpy(x)))
+        time.sleep(0.004)
+
+    def health():
+        a = hub.bus.ask(keys.ctl("hand_tracker", "status"), timeout_s=2)
+        return a[0] if a else {}
+
+    wait_until(lambda: any("flat" in n for n in health().get("notes", [])), 10, "flat channel reported")
+    assert "[2]" in next(n for n in health()["notes"] if "flat" in n)
+
+
+@pytest.mark.parametrize("problem", ["missing", "corrupt", "channels"])
+def test_bad_model_file_stops_the_service_with_one_clear_line(tmp_path, model_files, problem):
+    g, f = model_files
+    if problem == "missing":
+        g = tmp_path / "absent.json"
+    elif problem == "corrupt":
+        g = tmp_path / "corrupt.json"
+        g.write_text('{"kind": "gesture", "version": 1, "elm": ')
+    extra = ["--set", "hand_tracker.n_channels=4"] if problem == "channels" else []
+    r = subprocess.run([sys.executable, "-m", "common.cli", "run", "hand_tracker",
+                        "--set", f'hand_tracker.gesture_model="{g}"', "--set", f'hand_tracker.force_model="{f}"', *extra],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    expected = {"missing": "does not exist", "corrupt": "corrupt", "channels": "trained for 8 channels"}[
+        problem
+    ]
+    assert expected in r.stderr and "myolink train gesture" in r.stderr
