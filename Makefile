@@ -6,6 +6,8 @@ BIN := $(VENV)/bin
 DURATION ?= 60
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
+MODELS := runs/models/gesture.json runs/models/force.json
+
 .PHONY: setup run test lint bench
 
 $(STAMP): pyproject.toml
@@ -17,7 +19,11 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-run: setup
+# the hand tracker's models, trained once on a synthetic cued session (seconds)
+runs/models/%.json: | setup
+	$(BIN)/myolink train $* --out $@ > /dev/null
+
+run: setup $(MODELS)
 	$(BIN)/myolink up --duration $(DURATION)
 
 test: setup
@@ -29,3 +35,4 @@ lint: setup
 
 bench: setup
 	$(BIN)/myolink bench transport --json
+	$(BIN)/myolink bench hand --json

@@ -312,9 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/eval/arm.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_arm)
-    from services.hand_tracker.cli import add_commands, add_eval_commands
+    from services.hand_tracker.cli import add_bench_commands, add_commands, add_eval_commands
 
     add_eval_commands(ev)
+    add_bench_commands(bench)
     add_commands(sub)
 
     p = sub.add_parser("services", help="list the services")

@@ -173,6 +173,13 @@ def add_commands(sub) -> None:
     p.set_defaults(func=lambda a: (print(json.dumps(train_force(a), indent=2)), 0)[1])
 
 
+def add_bench_commands(bench) -> None:
+    p = bench.add_parser("hand", help="hand tracker compute per intent update (decoder, TCN paths)")
+    p.add_argument("--n", type=int, default=4000)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: (print(json.dumps(bench_hand(a), indent=2)), 0)[1])
+
+
 def add_eval_commands(ev) -> None:
     p = ev.add_parser("force", help="force estimators: r², %RMSE per model (+ PNG)")
     p.add_argument("--data", help="interchange folder with force (e.g. an imported grip-force-myo-fsr)")
@@ -191,6 +198,32 @@ def add_eval_commands(ev) -> None:
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (_need_data(a), write(eval_gesture(a), a), 0)[2])
+
+
+def bench_hand(args: argparse.Namespace) -> dict:
+    """Compute per intent update: the decoder (ELM + compensated log) per 5-sample block, and
+    the TCN's inference paths (numpy forward on the last 61 rows, TorchScript, eager)."""
+    from services.hand_tracker import tcn
+    from services.hand_tracker.decoder import IntentDecoder
+    from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
+
+    s = synthetic_session(seed=1)
+    dec = IntentDecoder(fit_gesture(s), fit_force(s))
+    times = []
+    for i in range(0, min(len(s.emg), args.n * 5), 5):
+        t0 = time.perf_counter_ns()
+        dec(s.emg[i : i + 5])
+        times.append((time.perf_counter_ns() - t0) / 1e3)
+    from common.stats import summary
+
+    out = {"decoder_log_compensated": summary(times, "us")}
+    try:
+        model = tcn.build(8)
+        model.eval()
+        out["tcn"] = tcn.time_inference(tcn.export(model), model, n=args.n // 4)
+    except ImportError:
+        out["tcn"] = "torch not installed (pip install -e '.[ml]')"
+    return out
 
 
 def _need_data(args: argparse.Namespace) -> None:
