@@ -23,6 +23,10 @@ SKIP_PREFIXES = ("health/",)
 
 class _HeaderOnly(msgspec.Struct):
     header: Header = msgspec.field(default_factory=Header)
+    # RobotState: when the commands behind it were applied (end to end = applied − origin)
+    hand_applied_ns: int = 0
+    arm_applied_ns: int = 0
+    arm_command: Header | None = None
 
 
 _decoder = msgspec.json.Decoder(_HeaderOnly)
@@ -35,11 +39,13 @@ def analyse(path: str | Path) -> dict[str, Any]:
     hop_names: dict[str, list[str]] = {}
     transport: dict[tuple[str, int], list[float]] = defaultdict(list)
     processing: dict[tuple[str, int], list[float]] = defaultdict(list)
+    applied: dict[str, list[float]] = defaultdict(list)
     for m in reader.messages():
         _, stream = keys.stream_of(m.key)
         if stream.startswith(SKIP_PREFIXES):
             continue
-        h = _decoder.decode(m.data).header
+        msg = _decoder.decode(m.data)
+        h = msg.header
         if not h.hops:
             continue
         recv = m.log_time_ns - reader.report.wall_minus_monotonic_ns
@@ -47,6 +53,11 @@ def analyse(path: str | Path) -> dict[str, Any]:
         e2e[stream].append((recv - oldest) / 1e6)
         to_rec[stream].append((recv - h.hops[-1].send_ns) / 1e6)
         hop_names.setdefault(stream, [hop.service for hop in h.hops])
+        if msg.hand_applied_ns and h.origin:
+            applied["sEMG → finger actuation"].append((msg.hand_applied_ns - oldest) / 1e6)
+        if msg.arm_applied_ns and msg.arm_command is not None and msg.arm_command.origin:
+            imu = min(o.stamp_ns for o in msg.arm_command.origin)
+            applied["IMU → arm joint actuation"].append((msg.arm_applied_ns - imu) / 1e6)
         for i, hop in enumerate(h.hops):
             if i > 0:
                 transport[(stream, i)].append((hop.recv_ns - h.hops[i - 1].send_ns) / 1e6)
@@ -71,6 +82,7 @@ def analyse(path: str | Path) -> dict[str, Any]:
         "clock": "CLOCK_MONOTONIC of one host (stamps from other hosts need the offset estimate)",
         "complete": reader.report.complete,
         "streams": streams,
+        "actuation_ms": {k: summary(v) for k, v in applied.items()},
         "_samples": {s: e2e[s] for s in streams},
     }
 
@@ -94,6 +106,8 @@ def format_table(result: dict[str, Any]) -> str:
                 row(f"  → {hop['service']} transport", hop["transport_ms"])
             row(f"  {hop['service']} processing", hop["processing_ms"])
         row("  → recorder transport", s["to_recorder_ms"])
+    for name, st in result.get("actuation_ms", {}).items():
+        row(f"{name} (applied − origin)", st)
     return "\n".join(lines)
 
 

@@ -12,6 +12,7 @@ SERVICES: dict[str, str] = {
     "acquisition": "services.acquisition.service:AcquisitionService",
     "arm_tracker": "services.arm_tracker.service:ArmTrackerService",
     "hand_tracker": "services.hand_tracker.service:HandTrackerService",
+    "robot": "services.robot.service:RobotService",
     "loadgen": "services.loadgen.service:LoadgenService",
     "recorder": "services.recorder.service:RecorderService",
     "replay": "services.replay.service:ReplayService",

@@ -14,6 +14,7 @@ from common.messages.base import BadMessage, Message
 from common.messages.header import OPEN_HOP, Header, Hop, NDArray, Origin
 from common.messages.intent import GESTURES, HandIntent, JointTarget
 from common.messages.protocol import CalibrationCue
+from common.messages.robot import RobotState
 from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
 from common.messages.system import Health, Probe
 from common.messages.truth import ArmTruth, HandTruth
@@ -28,6 +29,7 @@ ALL_TYPES: tuple[type[Message], ...] = (
     Health,
     Probe,
     CalibrationCue,
+    RobotState,
 )
 AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
 TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
@@ -76,6 +78,7 @@ __all__ = [
     "NDArray",
     "Origin",
     "Probe",
+    "RobotState",
     "any_decoder",
     "encode",
     "json_schema",

@@ -1,0 +1,13 @@
+from __future__ import annotations
+
+from common.service import ServiceConfig
+
+
+class RobotConfig(ServiceConfig):
+    rate_hz: float = 1000.0  # control and physics, 1 ms per step
+    state_rate_hz: float = 100.0
+    max_target_age_ms: float = 100.0  # older joint targets: hold position and damp
+    max_intent_age_ms: float = 150.0  # older intent while holding: keep at least f_min_n
+    f_min_n: float = 2.0  # minimum holding force (DESIGN §8)
+    k_h: float = 1.0  # desired grasp force = k_h · intent force
+    force_rate_n_s: float = 40.0  # how fast the applied grasp force may change (smooth recovery)

@@ -1,0 +1,165 @@
+"""The robot's MJCF, generated from the K-Arm DH table (DESIGN §8) and Allegro-like dimensions.
+
+No robot model ships in our package sources, so the arm is built link by link: body i carries
+hinge joint i about its local z axis (standard DH: frame i−1's z), and its child sits at the DH
+transform Rz(offset)·Tz(d)·Tx(a)·Rx(α). The hand is mounted at the flange (frame 7): its fingers
+point along the flange's x axis, spread along y and curl towards +z; the thumb sits on the +z
+side and curls back towards the fingers. A table holds a cylinder (power grasp) and a small box
+(pinch); both are placed where the hand is at the scenario's reach postures, computed here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# (alpha, a, d, theta offset) per joint
+DH = [
+    (math.pi / 2, 0.0, 0.12, math.pi / 2),
+    (math.pi / 2, 0.0, 0.0, -math.pi / 2),
+    (-math.pi / 2, 0.0, 0.30, math.pi / 2),
+    (math.pi / 2, 0.0, 0.0, 0.0),
+    (-math.pi / 2, 0.0, 0.30, 0.0),
+    (-math.pi / 2, 0.0, 0.0, -math.pi / 2),
+    (0.0, 0.155, 0.0, 0.0),
+]
+LINK_MASS_KG = [3.0, 2.8, 2.4, 1.8, 1.4, 1.0, 0.6]  # + hand ≈ 1.2 kg: 15 kg with the hand
+TORQUE_LIMIT_NM = [80, 80, 40, 40, 15, 15, 10]
+VELOCITY_LIMIT_RAD_S = [2.0, 2.0, 2.5, 2.5, 3.0, 3.0, 3.0]
+BASE_POS = (0.0, 0.0, 0.9)
+FINGERS = ("index", "middle", "ring", "thumb")
+FINGER_LINKS_M = (0.054, 0.0384, 0.0444)  # Allegro proximal, medial, distal (+ tip sphere)
+FINGER_TORQUE_NM = 0.7
+
+
+def _quat_zx(theta: float, alpha: float) -> tuple[float, float, float, float]:
+    """Quaternion of Rz(theta)·Rx(alpha)."""
+    cz, sz = math.cos(theta / 2), math.sin(theta / 2)
+    cx, sx = math.cos(alpha / 2), math.sin(alpha / 2)
+    return (cz * cx, cz * sx, sz * sx, sz * cx)
+
+
+def _f(v) -> str:
+    return " ".join(f"{x:.6g}" for x in v)
+
+
+def _finger(name: str, pos, quat, spread_axis: str) -> str:
+    l1, l2, l3 = FINGER_LINKS_M
+    r = 0.0095
+    return f"""
+<body name="{name}_base" pos="{_f(pos)}" quat="{_f(quat)}">
+  <joint name="{name}_j0" axis="{spread_axis}" range="-0.45 0.45" damping="0.05" armature="0.001"/>
+  <geom type="box" size="0.01 0.012 0.008" mass="0.02" rgba=".2 .2 .2 1"/>
+  <body name="{name}_p" pos="0.012 0 0">
+    <joint name="{name}_j1" axis="0 -1 0" range="-0.2 1.6" damping="0.05" armature="0.001"/>
+    <geom type="capsule" fromto="0 0 0 {l1} 0 0" size="{r}" mass="0.04" rgba=".25 .25 .25 1"/>
+    <body name="{name}_m" pos="{l1} 0 0">
+      <joint name="{name}_j2" axis="0 -1 0" range="-0.2 1.7" damping="0.04" armature="0.001"/>
+      <geom type="capsule" fromto="0 0 0 {l2} 0 0" size="{r}" mass="0.03" rgba=".25 .25 .25 1"/>
+      <body name="{name}_d" pos="{l2} 0 0">
+        <joint name="{name}_j3" axis="0 -1 0" range="-0.2 1.7" damping="0.03" armature="0.001"/>
+        <geom type="capsule" fromto="0 0 0 {l3} 0 0" size="{r}" mass="0.02" rgba=".25 .25 .25 1"/>
+        <geom name="{name}_tip" type="sphere" pos="{l3} 0 0" size="0.012" mass="0.01" rgba=".9 .9 .9 1"
+              friction="1.5 0.02 0.001"/>
+        <site name="{name}_tip" pos="{l3} 0 0" size="0.004"/>
+      </body>
+    </body>
+  </body>
+</body>"""
+
+
+def hand_xml() -> str:
+    """Palm along x (0.10 m), fingers from its front edge, thumb on the +z side near the base."""
+    fingers = "".join(
+        _finger(n, (0.10, y, 0.0), (1, 0, 0, 0), "0 0 1")
+        for n, y in (("index", 0.032), ("middle", 0.0), ("ring", -0.032))
+    )
+    # thumb: rotated 180° about x so its curl (towards its own +z) points back at the fingers (-z)
+    thumb = _finger("thumb", (0.03, 0.0, 0.13), (0, 1, 0, 0), "0 0 1")
+    return f"""
+<body name="palm" pos="0 0 0">
+  <geom type="box" pos="0.05 0 -0.012" size="0.05 0.048 0.012" mass="0.6" rgba=".3 .3 .35 1" friction="1.2 0.02 0.001"/>
+  <geom type="box" pos="0.03 0 0.06" size="0.015 0.012 0.07" mass="0.1" rgba=".3 .3 .35 1"/>
+  <site name="grasp_centre" pos="0.12 0 0.045" size="0.006"/>
+  <site name="pinch_centre" pos="0.16 0.032 0.03" size="0.006"/>
+  {fingers}
+  {thumb}
+</body>"""
+
+
+JOINT_RANGE_RAD = [(-2.6, 2.6), (-1.6, 1.6), (-2.6, 2.6), (0.0, 2.5), (-2.6, 2.6), (-1.4, 1.4), (-1.0, 1.0)]
+
+
+def arm_xml() -> str:
+    """Nested bodies link1..link7, then the flange with the hand."""
+    parts: list[str] = []
+    pos, quat = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)  # link1 sits at the base frame
+    for i, (alpha, a, d, off) in enumerate(DH):
+        nxt = (a * math.cos(off), a * math.sin(off), d)  # the next frame's origin, in this body
+        lo, hi = JOINT_RANGE_RAD[i]
+        r = 0.05 if i < 3 else 0.04
+        parts.append(
+            f'<body name="link{i + 1}" pos="{_f(pos)}" quat="{_f(quat)}">'
+            f'<joint name="j{i + 1}" axis="0 0 1" range="{lo} {hi}" damping="1.0" frictionloss="0.3" armature="0.05"/>'
+            + (
+                f'<geom type="capsule" fromto="0 0 0 {_f(nxt)}" size="{r}" mass="{LINK_MASS_KG[i]}" rgba=".7 .72 .75 1"/>'
+                if math.hypot(*nxt) > 1e-6  # a zero-length DH link (a = d = 0) is a joint housing
+                else f'<geom type="sphere" size="{r * 1.2}" mass="{LINK_MASS_KG[i]}" rgba=".6 .62 .65 1"/>'
+            )
+        )
+        pos, quat = nxt, _quat_zx(off, alpha)
+    parts.append(f'<body name="flange" pos="{_f(pos)}" quat="{_f(quat)}">{hand_xml()}</body>')
+    return "".join(parts) + "</body>" * len(DH)
+
+
+def actuators_xml() -> str:
+    arm = "".join(
+        f'<motor name="m{i + 1}" joint="j{i + 1}" ctrlrange="{-t} {t}" ctrllimited="true"/>'
+        for i, t in enumerate(TORQUE_LIMIT_NM)
+    )
+    hand = "".join(
+        f'<motor name="{f}_m{k}" joint="{f}_j{k}" ctrlrange="{-FINGER_TORQUE_NM} {FINGER_TORQUE_NM}" ctrllimited="true"/>'
+        for f in FINGERS
+        for k in range(4)
+    )
+    return arm + hand
+
+
+def robot_xml(objects: str = "") -> str:
+    return f"""<mujoco model="myolink-karm">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <default>
+    <geom condim="4" solref="0.004 1" friction="1 0.01 0.001"/>
+    <!-- the robot's own geoms never collide with each other, only with the world and objects -->
+    <default class="robot"><geom contype="2" conaffinity="1"/></default>
+  </default>
+  <worldbody>
+    <geom name="floor" type="plane" size="3 3 0.1" rgba=".8 .8 .8 1"/>
+    <body name="base" pos="{_f(BASE_POS)}" childclass="robot">
+      <geom type="cylinder" pos="0 0 -0.45" size="0.08 0.45" rgba=".4 .4 .4 1"/>
+      {arm_xml()}
+    </body>
+    {objects}
+  </worldbody>
+  <actuator>{actuators_xml()}</actuator>
+</mujoco>"""
+
+
+def build(objects: str = ""):
+    import mujoco
+
+    return mujoco.MjModel.from_xml_string(robot_xml(objects))
+
+
+def site_pose(q_arm: np.ndarray, site: str) -> tuple[np.ndarray, np.ndarray]:
+    """World position and rotation of a hand site for arm joints q (fingers open)."""
+    import mujoco
+
+    m = build()
+    d = mujoco.MjData(m)
+    d.qpos[:7] = q_arm
+    mujoco.mj_kinematics(m, d)
+    sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)
+    return d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy()

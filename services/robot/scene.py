@@ -1,0 +1,57 @@
+"""Table and objects, placed where the scenario's reach postures put the hand (DESIGN §8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.robot.model import build, site_pose
+
+# the scenario's reach postures (deploy/scenarios/reach_grasp_lift.toml): palm vertical, fingers
+# level, so a standing object slides in between fingers and thumb when the hand comes down
+POWER_REACH = np.array([0.514, 0.315, -0.113, 1.158, -0.25, 0.002, -0.225])
+PINCH_REACH = np.array([0.915, 0.454, -0.115, 0.943, -0.318, -0.004, -0.348])
+
+
+@dataclass
+class GraspObject:
+    name: str
+    kind: str  # "cylinder" | "box"
+    size: tuple[float, ...]  # cylinder (radius, half height); box half sizes
+    mass_kg: float
+    centre: np.ndarray  # initial centre, world
+
+
+def place_objects() -> list[GraspObject]:
+    power_c, _ = site_pose(POWER_REACH, "grasp_centre")
+    pinch_c, _ = site_pose(PINCH_REACH, "pinch_centre")
+    return [
+        GraspObject("cylinder", "cylinder", (0.033, 0.06), 0.4, power_c),
+        GraspObject("cube", "box", (0.012, 0.012, 0.012), 0.05, pinch_c),
+    ]
+
+
+def objects_xml(objects: list[GraspObject]) -> str:
+    parts = ['<geom name="table" type="box" pos="0.7 0 0.35" size="0.3 0.5 0.35" rgba=".55 .4 .3 1"/>']
+    for o in objects:
+        half_h = o.size[1] if o.kind == "cylinder" else o.size[2]
+        bottom = o.centre[2] - half_h
+        ped_h = (bottom - 0.70) / 2  # a pedestal from the table top (0.70 m) up to the object
+        px, py = o.centre[0], o.centre[1]
+        parts.append(
+            f'<geom name="{o.name}_pedestal" type="box" pos="{px:.4f} {py:.4f} {0.70 + ped_h:.4f}" '
+            f'size="0.02 0.02 {ped_h:.4f}" rgba=".5 .5 .5 1"/>'
+        )
+        size = " ".join(f"{v:.4f}" for v in o.size)
+        parts.append(
+            f'<body name="{o.name}" pos="{px:.4f} {py:.4f} {o.centre[2]:.4f}"><freejoint name="{o.name}_free"/>'
+            f'<geom name="{o.name}" type="{o.kind}" size="{size}" mass="{o.mass_kg}" rgba=".2 .5 .9 1" '
+            f'friction="1.2 0.02 0.001"/></body>'
+        )
+    return "".join(parts)
+
+
+def build_scene():
+    objects = place_objects()
+    return build(objects_xml(objects)), objects

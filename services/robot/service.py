@@ -1,0 +1,170 @@
+"""Robot: joint targets and hand intent in, 1 kHz control of the simulated arm and hand, state out.
+
+Watchdogs (DESIGN §5): stale joint targets → hold the current position and damp; stale intent
+while holding an object → keep at least f_min, never release or crush; when inputs return the
+commanded position moves at no more than the joint velocity limits and the force at
+`force_rate_n_s`, so recovery has no jump.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from common import keys
+from common.clock import now_ns
+from common.messages import HandIntent, Header, JointTarget, RobotState
+from common.service import Service
+from services.robot.config import RobotConfig
+from services.robot.control import ACTIVE
+from services.robot.model import VELOCITY_LIMIT_RAD_S
+from services.robot.sim import RobotSim
+
+GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}
+LIFT_MIN_M = 0.03
+
+
+class RobotService(Service[RobotConfig]):
+    name = "robot"
+    config_type = RobotConfig
+
+    def start(self) -> None:
+        self.sim = RobotSim()
+        self._lock = threading.Lock()
+        self._target: JointTarget | None = None
+        self._target_new = False
+        self._intent: HandIntent | None = None
+        self._intent_new = False
+        self._applied_arm: JointTarget | None = None
+        self._applied_intent: HandIntent | None = None
+        self._arm_applied_ns = self._hand_applied_ns = 0
+        self.q_cmd = self.sim.q.copy()
+        self.force_cmd = 0.0
+        self.gesture = "open"
+        self.arm_mode = self.hand_mode = "hold"
+        self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
+        self._step_count = 0
+        self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
+        self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0}
+        self._flags: set[str] = set()
+        self._started_ns = now_ns()
+        self._pub = self.bus.publisher(keys.ROBOT_STATE)
+        self._targets = self.bus.subscribe(keys.JOINT_TARGET, JointTarget, self._on_target)
+        self._intents = self.bus.subscribe(keys.HAND_INTENT, HandIntent, self._on_intent)
+
+    def _on_target(self, msg: JointTarget) -> None:
+        with self._lock:
+            self._target, self._target_new = msg, True
+
+    def _on_intent(self, msg: HandIntent) -> None:
+        with self._lock:
+            self._intent, self._intent_new = msg, True
+
+    # -- the 1 kHz step ---------------------------------------------------------------------------
+    def step(self, now_ns: int) -> None:
+        c = self.config
+        sim = self.sim
+        with self._lock:
+            target, new_target, self._target_new = self._target, self._target_new, False
+            intent, new_intent, self._intent_new = self._intent, self._intent_new, False
+        arm_age = self._targets.age_ns(now_ns)
+        if target is not None and arm_age is not None and arm_age < c.max_target_age_ms * 1e6:
+            if new_target:
+                sim.reference.update(np.array(target.joint_rad), sim.time)
+                self._applied_arm, self._arm_applied_ns = target, now_ns
+            self.arm_mode = "tracking"
+        elif self.arm_mode != "hold":
+            self.arm_mode = "hold"
+            self.bus.counters.add("arm_holds")
+            self.log.warning("joint targets stale: holding position")
+        if self.arm_mode == "hold":
+            sim.reference.hold(sim.q, sim.time)
+        # the commanded position never moves faster than the joint limits (smooth recovery)
+        q_ref, _ = sim.reference.at(sim.time)
+        step = np.array(VELOCITY_LIMIT_RAD_S) * sim.dt
+        self.q_cmd = self.q_cmd + np.clip(q_ref - self.q_cmd, -step, step)
+        self._hand(intent, new_intent, now_ns)
+        sim.step_to(self.q_cmd, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
+        self._step_count += 1
+        if self._step_count % self._steps_per_state == 0:
+            self._track_outcome()
+            self._publish(now_ns)
+
+    def _hand(self, intent: HandIntent | None, new: bool, now_ns: int) -> None:
+        c = self.config
+        age = self._intents.age_ns(now_ns)
+        holding = self.gesture in ("power", "pinch")
+        if intent is not None and age is not None and age < c.max_intent_age_ms * 1e6:
+            self.hand_mode = "tracking"
+            if new:
+                self._applied_intent, self._hand_applied_ns = intent, now_ns
+            self.gesture = intent.gesture
+            wanted = c.k_h * intent.force_n if intent.gesture in ("power", "pinch") else 0.0
+            limit = GRASP_LIMIT_N.get(intent.gesture, 0.0)
+            if wanted > limit:
+                self._flags.add("force_clamped")
+                self.bus.counters.add("force_clamped")
+            wanted = min(wanted, limit)
+            if ACTIVE.get(intent.gesture):
+                wanted = max(wanted, c.f_min_n)
+        else:
+            if self.hand_mode != "hold":
+                self.bus.counters.add("hand_holds")
+                self.log.warning("hand intent stale: %s", "keeping the grip" if holding else "hand at rest")
+            self.hand_mode = "hold"
+            # never release or crush: keep the grip at no less than f_min
+            wanted = max(self.force_cmd, c.f_min_n) if holding else 0.0
+        dmax = c.force_rate_n_s * self.sim.dt
+        self.force_cmd += float(np.clip(wanted - self.force_cmd, -dmax, dmax))
+
+    def _track_outcome(self) -> None:
+        sim = self.sim
+        o = self.outcome
+        z = float(sim.object_pos("cylinder")[2])
+        lift = z - self._z0["cylinder"]
+        contacts = sim.object_contacts("cylinder")
+        if contacts >= 2 and self.gesture == "power":
+            o["grasped"] = 1.0
+        o["lifted_m"] = max(o["lifted_m"], lift)
+        if lift > LIFT_MIN_M and contacts >= 2:
+            o["held_s"] += 1.0 / self.config.state_rate_hz
+        if o["lifted_m"] > LIFT_MIN_M and lift < -0.01 and self.gesture == "power":
+            o["dropped"] = 1.0
+
+    def _publish(self, now_ns: int) -> None:
+        sim = self.sim
+        tips = sim.fingertip_forces()
+        intent = self._applied_intent
+        header = Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=now_ns)
+        if sim.last_clamped.any():
+            self._flags.add("torque_clamped")
+        self._pub.put(
+            RobotState(
+                header=header,
+                joint_rad=sim.q.tolist(),
+                joint_vel_rad_s=sim.qd.tolist(),
+                torque_nm=sim.last_tau.tolist(),
+                finger_rad=sim.finger_q.tolist(),
+                fingertip_force_n=tips,
+                grasp_force_n=float(sum(tips.values())),
+                desired_force_n=self.force_cmd,
+                gesture=self.gesture,
+                object_pos_m={o.name: sim.object_pos(o.name).tolist() for o in sim.objects},
+                arm_mode=self.arm_mode,
+                hand_mode=self.hand_mode,
+                flags=sorted(self._flags),
+                arm_command=self._applied_arm.header if self._applied_arm is not None else None,
+                arm_applied_ns=self._arm_applied_ns,
+                hand_applied_ns=self._hand_applied_ns,
+            )
+        )
+        self._flags.clear()
+
+    def status(self) -> str:
+        return "ok" if self.arm_mode == "tracking" and self.hand_mode == "tracking" else "degraded"
+
+    def gauges(self) -> dict[str, float]:
+        wall_s = max((now_ns() - self._started_ns) / 1e9, 1e-9)
+        return {**self.outcome, "desired_force_n": self.force_cmd, "sim_time_s": self.sim.time,
+                "sim_vs_wall": self.sim.time / wall_s}  # fmt: skip

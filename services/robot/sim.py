@@ -1,0 +1,119 @@
+"""The simulated robot: MuJoCo model + data, one control step = one 1 ms physics step."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from services.robot.control import Reference, arm_torque, hand_torque
+from services.robot.model import FINGERS
+from services.robot.scene import build_scene
+
+
+class RobotSim:
+    def __init__(self) -> None:
+        self.model, self.objects = build_scene()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt = m.opt.timestep
+        jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+        self.arm_q = np.array([m.jnt_qposadr[jid(f"j{i}")] for i in range(1, 8)])
+        self.arm_v = np.array([m.jnt_dofadr[jid(f"j{i}")] for i in range(1, 8)])
+        self.hand_q = np.array([m.jnt_qposadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
+        self.hand_v = np.array([m.jnt_dofadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
+        self.tip_site = {f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_tip") for f in FINGERS}
+        self.tip_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_tip"): f for f in FINGERS}
+        self.centre_site = {
+            "power": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "grasp_centre"),
+            "pinch": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "pinch_centre"),
+        }
+        self.object_body = {
+            o.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, o.name) for o in self.objects
+        }
+        self.object_geom = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, o.name): o.name for o in self.objects
+        }
+        mujoco.mj_forward(m, self.data)
+        self.reference = Reference(self.q.copy())
+        self.time = 0.0
+        self._jac = np.zeros((3, m.nv))
+        self._force6 = np.zeros(6)
+        self.last_tau = np.zeros(7)
+        self.last_clamped = np.zeros(7, bool)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.data.qpos[self.arm_q]
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.data.qvel[self.arm_v]
+
+    @property
+    def finger_q(self) -> np.ndarray:
+        return self.data.qpos[self.hand_q]
+
+    def object_pos(self, name: str) -> np.ndarray:
+        return self.data.xpos[self.object_body[name]].copy()
+
+    def step(self, gesture: str, force_n: float, hold: bool = False) -> None:
+        """One 1 ms step towards the reference's current point."""
+        q_ref, qd_ref = self.reference.at(self.time)
+        self._step(q_ref, qd_ref, gesture, force_n, hold)
+
+    def step_to(self, q_cmd: np.ndarray, gesture: str, force_n: float, hold: bool = False) -> None:
+        """One step towards an explicit (rate-limited) command, velocity from the reference."""
+        _, qd_ref = self.reference.at(self.time)
+        self._step(q_cmd, qd_ref, gesture, force_n, hold)
+
+    def _step(self, q_ref: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float, hold: bool) -> None:
+        d = self.data
+        bias = d.qfrc_bias
+        if hold:  # hold where the arm is and damp
+            q_ref, qd_ref = self.reference.last, np.zeros(7)
+        tau, clamped = arm_torque(self.q, self.qd, q_ref, qd_ref, bias[self.arm_v])
+        self.last_tau, self.last_clamped = tau, clamped
+        jac, pos = {}, {}
+        for i, f in enumerate(FINGERS):
+            mujoco.mj_jacSite(self.model, d, self._jac, None, self.tip_site[f])
+            jac[f] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]].copy()
+            pos[f] = d.site_xpos[self.tip_site[f]]
+        centre = d.site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        hand = hand_torque(
+            self.finger_q, d.qvel[self.hand_v], gesture, force_n, jac, pos, centre, bias[self.hand_v]
+        )
+        d.ctrl[:7] = tau
+        d.ctrl[7:] = hand
+        mujoco.mj_step(self.model, d)
+        self.time += self.dt
+
+    def fingertip_forces(self) -> dict[str, float]:
+        """Normal force of each fingertip's contacts with any object, newtons."""
+        out = dict.fromkeys(FINGERS, 0.0)
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            f = self.tip_geom.get(c.geom1) or self.tip_geom.get(c.geom2)
+            if f is None or (c.geom1 not in self.object_geom and c.geom2 not in self.object_geom):
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._force6)
+            out[f] += abs(float(self._force6[0]))
+        return out
+
+    def object_contacts(self, name: str) -> int:
+        """How many hand geoms touch the object (fingers and palm)."""
+        d = self.data
+        gid = next(g for g, n in self.object_geom.items() if n == name)
+        n = 0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            other = c.geom2 if c.geom1 == gid else c.geom1 if c.geom2 == gid else None
+            if (
+                other is not None
+                and self.model.geom_bodyid[other] not in (0,)
+                and other not in self.object_geom
+            ):
+                name_other = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, other) or ""
+                if not name_other.endswith("pedestal") and name_other != "table":
+                    n += 1
+        return n
