@@ -36,3 +36,4 @@ lint: setup
 bench: setup
 	$(BIN)/myolink bench transport --json
 	$(BIN)/myolink bench hand --json
+	$(BIN)/myolink bench robot --json

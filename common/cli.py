@@ -177,6 +177,13 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_robot(args: argparse.Namespace) -> int:
+    from services.robot.bench import bench_robot
+
+    print(json.dumps(bench_robot(args.n), indent=2))
+    return 0
+
+
 def cmd_ctl(args: argparse.Namespace) -> int:
     from common import keys
     from common.bus import Bus, BusConfig
@@ -316,6 +323,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_eval_commands(ev)
     add_bench_commands(bench)
+    p = bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
+    p.add_argument("--n", type=int, default=5000)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_robot)
     add_commands(sub)
 
     p = sub.add_parser("services", help="list the services")

@@ -1,0 +1,98 @@
+"""The main job: `myolink up` with every service as its own process, faults injected mid-hold."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from common import keys
+from common.bus import Bus, BusConfig
+from common.messages import RobotState
+from services.robot.model import VELOCITY_LIMIT_RAD_S
+from tests.procs import REPO, read_events, wait_until
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+
+def event(events, kind, service=""):
+    return next(
+        (e for e in read_events(events) if e["event"] == kind and (not service or e["service"] == service)),
+        None,
+    )
+
+
+def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path):
+    models = tmp_path / "models"
+    for kind in ("gesture", "force"):
+        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(models / f"{kind}.json")],
+                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
+    events = tmp_path / "events.jsonl"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "common.cli", "up", "--duration", "48", "--json", "--no-progress", "--events", str(events),
+         "--rig", "main", "--set", f'up.run_dir="{tmp_path / "run"}"',
+         "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
+         "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    states: list[RobotState] = []
+    bus = None
+    try:
+        wait_until(lambda: event(events, "alive", "acquisition"), 60, "all services up")
+        hub = event(events, "up")["hub"]
+        bus = Bus(BusConfig(listen=["tcp/127.0.0.1:0"], connect=[hub]), rig="main", service="observer")
+        bus.subscribe(keys.ROBOT_STATE, RobotState, states.append)
+        z0 = None
+
+        def lift() -> float:
+            nonlocal z0
+            if not states:
+                return 0.0
+            z = states[-1].object_pos_m["cylinder"][2]
+            z0 = z0 if z0 is not None else states[0].object_pos_m["cylinder"][2]
+            return z - z0
+
+        wait_until(lambda: lift() > 0.05, 40, "the cylinder lifted")
+        time.sleep(2.0)  # into the constant-force hold
+        pid = event(events, "started", "hand_tracker")["pid"]
+        os.kill(pid, signal.SIGKILL)
+        t_kill = len(states)
+        wait_until(
+            lambda: any(s.hand_mode == "hold" for s in states[t_kill:]), 5, "robot notices the stale intent"
+        )
+        gap = [s for s in states[t_kill:] if s.hand_mode == "hold"]
+        assert all(s.desired_force_n >= 2.0 for s in gap), "kept at least f_min while the intent was stale"
+        assert lift() > 0.03, "the object is still held"
+        wait_until(lambda: states[-1].hand_mode == "tracking", 20, "hand tracker restarted and tracking")
+        pid = event(events, "started", "arm_tracker")["pid"]
+        os.kill(pid, signal.SIGKILL)
+        t_arm = len(states)
+        wait_until(lambda: any(s.arm_mode == "hold" for s in states[t_arm:]), 5, "arm holds")
+        wait_until(
+            lambda: states[-1].arm_mode == "tracking", 20, "arm tracker restarted (calibration reloaded)"
+        )
+        after = states[t_arm:]
+        qd = np.abs(np.array([s.joint_vel_rad_s for s in after])).max(axis=0)
+        assert np.all(qd <= 1.2 * np.array(VELOCITY_LIMIT_RAD_S)), f"joint velocity spike on recovery: {qd}"
+        # (by now the scenario may have placed the object: `dropped` below says it never fell)
+    finally:
+        if bus is not None:
+            bus.close()
+        out, _err = proc.communicate(timeout=120)
+    summary = json.loads(out)
+    robot = summary["services"]["robot"]["gauges"]
+    print(f"\noutcome: { ({k: robot[k] for k in ('grasped', 'lifted_m', 'held_s', 'dropped')}) }")
+    assert (
+        robot["grasped"] == 1.0
+        and robot["lifted_m"] >= 0.05
+        and robot["held_s"] >= 10
+        and robot["dropped"] == 0.0
+    )
+    assert summary["services"]["hand_tracker"]["restarts"] == 1
+    assert summary["services"]["arm_tracker"]["restarts"] == 1

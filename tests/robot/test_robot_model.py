@@ -1,0 +1,75 @@
+"""The robot model and controllers without the bus (real MuJoCo)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from services.robot.control import Reference, arm_torque
+from services.robot.model import DH, TORQUE_LIMIT_NM, build
+from services.robot.sim import RobotSim
+
+
+def dh_flange(q: np.ndarray) -> np.ndarray:
+    """Forward kinematics straight from the DH table: T = Π Rz(θ) Tz(d) Tx(a) Rx(α)."""
+    T = np.eye(4)
+    for (alpha, a, d, off), qi in zip(DH, q, strict=True):
+        th = qi + off
+        ct, st, ca, sa = math.cos(th), math.sin(th), math.cos(alpha), math.sin(alpha)
+        T = T @ np.array(
+            [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]]
+        )
+    return T
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_mjcf_flange_matches_the_dh_table(seed):
+    m = build()
+    d = mujoco.MjData(m)
+    q = np.random.default_rng(seed).uniform(-1.0, 1.0, 7)
+    d.qpos[:7] = q
+    mujoco.mj_kinematics(m, d)
+    flange = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "flange")
+    base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+    T = dh_flange(q)
+    assert np.allclose(d.xpos[flange] - d.xpos[base], T[:3, 3], atol=1e-6)
+    assert np.allclose(d.xmat[flange].reshape(3, 3), T[:3, :3], atol=1e-6)
+
+
+def test_gravity_compensated_pd_holds_a_posture_under_load():
+    sim = RobotSim()
+    q = np.array([0.4, 0.3, 0.0, 1.1, 0.0, 0.0, 0.0])
+    sim.data.qpos[sim.arm_q] = q
+    mujoco.mj_forward(sim.model, sim.data)
+    sim.reference = Reference(q)
+    for _ in range(2000):
+        sim.step("open", 0.0)
+    assert np.rad2deg(np.abs(sim.q - q)).max() < 0.5
+
+
+def test_torques_are_clamped_to_the_motor_limits_and_flagged():
+    tau, clamped = arm_torque(np.zeros(7), np.zeros(7), np.full(7, 3.0), np.zeros(7), np.zeros(7))
+    assert np.all(np.abs(tau) <= np.array(TORQUE_LIMIT_NM)) and clamped.all()
+
+
+def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
+    from services.acquisition.scenario import Script, load_scenario
+
+    sim = RobotSim()
+    sc = load_scenario("reach_grasp_lift")
+    script = Script(sc, loop=False)
+    z0 = sim.object_pos("cylinder")[2]
+    lifted, t = 0.0, 0.0
+    end = script.starts[[p.name for p in sc.phases].index("release") + 1]
+    while t < end:
+        st = script.evaluate(np.array([t]))
+        if round(t * 1000) % 10 == 0:
+            sim.reference.update(st.q[0], sim.time)
+        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]))
+        lifted = max(lifted, sim.object_pos("cylinder")[2] - z0)
+        t += 0.001
+    assert lifted > 0.05
+    assert abs(sim.object_pos("cylinder")[2] - z0) < 0.01, "placed back on its pedestal"
