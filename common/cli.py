@@ -109,6 +109,17 @@ def cmd_up(args: argparse.Namespace) -> int:
         events_path=args.events,
         progress=not args.no_progress,
     )
+    if "robot" in summary["services"] and summary.get("recording"):
+        from services.robot.report import task_report
+
+        robot = summary["services"]["robot"]["gauges"]
+        summary["outcome"] = {
+            "grasped": bool(robot.get("grasped")),
+            "lifted_m": robot.get("lifted_m", 0.0),
+            "held_s": robot.get("held_s", 0.0),
+            "dropped": bool(robot.get("dropped")),
+        }
+        summary.update(task_report(summary["recording"]))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -125,6 +136,22 @@ def print_up_summary(summary: dict) -> None:
             f"  {name:<14} {s['status']:<9} restarts {s['restarts']}  published {c.get('published', 0):>8}"
             f"  received {c.get('received', 0):>8}  rejected {sum(v for k, v in c.items() if k.startswith('rejected')):>5}"
             f"  overruns {c.get('overruns', 0)}"
+        )
+    if summary.get("outcome"):
+        o = summary["outcome"]
+        print(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
+              f"dropped {o['dropped']}")  # fmt: skip
+    if summary.get("tracking"):
+        print(f"  joint tracking RMSE {summary['tracking']['joint_rmse_deg']['mean']:.2f}°")
+    if summary.get("force"):
+        print(
+            f"  grasp force RMSE {summary['force']['rmse_n']:.2f} N (desired vs true {summary['force']['desired_vs_truth_rmse_n']:.2f} N)"
+        )
+    lat = summary.get("latency", {})
+    if lat.get("end_to_end_ms", {}).get("n"):
+        e, m = lat["end_to_end_ms"], lat["motion_to_joint_ms"]
+        print(
+            f"  latency: sEMG → finger p50 {e['p50']:.1f} ms (p99 {e['p99']:.1f}), IMU → joint p50 {m.get('p50', 0):.1f} ms"
         )
     if summary.get("recording"):
         print(f"  recording: {summary['recording']}  (myolink latency {summary['recording']})")

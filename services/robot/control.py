@@ -32,6 +32,7 @@ POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring
 }
 ACTIVE = {"power": FINGERS, "pinch": ("index", "thumb"), "open": (), "rest": ()}
 HAND_KP, HAND_KD = 0.6, 0.02
+GRASP_KP = 0.05
 
 
 class Reference:
@@ -73,8 +74,15 @@ def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip
                 tip_pos: dict[str, np.ndarray], centre: np.ndarray, bias: np.ndarray) -> np.ndarray:  # fmt: skip
     """16 finger torques; `tip_jacobians[f]` is (3, 4): that tip's position Jacobian over its joints."""
     target = POSTURES.get(gesture, POSTURES["rest"])
-    tau = HAND_KP * (target - q) - HAND_KD * qd + bias
     active = ACTIVE.get(gesture, ())
+    # while a grasp force is commanded the active fingers are force-controlled: their posture
+    # spring is softened so that it shapes the hand without adding its own squeeze
+    kp = np.full(16, HAND_KP)
+    if force_n > 0:
+        for i, f in enumerate(FINGERS):
+            if f in active:
+                kp[4 * i + 1 : 4 * i + 4] = GRASP_KP
+    tau = kp * (target - q) - HAND_KD * qd + bias
     if force_n > 0 and active:
         per_finger = force_n / len(active)
         for i, f in enumerate(FINGERS):

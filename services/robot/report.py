@@ -1,0 +1,80 @@
+"""The main job's task report, from its recording: outcome, tracking, force, latency (DESIGN §9).
+
+Joint tracking compares the robot's joints with the operator's true angles at the same source
+time (the robot state carries the applied joint target's origin stamp); force compares the hand's
+measured fingertip force with the operator's true grasp force while a power grasp is held.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from common import keys
+from common.latency import analyse
+from common.mcap_io import McapReader
+from common.messages import ArmTruth, HandTruth, RobotState
+
+
+def task_report(recording: str | Path) -> dict:
+    truth_t, truth_q, hand_t, hand_f, hand_g = [], [], [], [], []
+    states: list[RobotState] = []
+    for m in McapReader(recording).messages():
+        _, stream = keys.stream_of(m.key)
+        if stream == keys.TRUTH_ARM:
+            msg: ArmTruth = m.decode()
+            truth_t.append(msg.header.stamp_ns)
+            truth_q.append(msg.joint_rad)
+        elif stream == keys.TRUTH_HAND:
+            h: HandTruth = m.decode()
+            hand_t.append(h.header.stamp_ns)
+            hand_f.append(h.force_n)
+            hand_g.append(h.gesture)
+        elif stream == keys.ROBOT_STATE:
+            states.append(m.decode())
+    report: dict = {}
+    if states:
+        last = states[-1]
+        report["outcome_final_object_pos_m"] = last.object_pos_m
+    tracked = [s for s in states if s.arm_command is not None and s.arm_mode == "tracking"]
+    if tracked and truth_t:
+        tt, tq = np.array(truth_t), np.array(truth_q)
+        src = np.array([min(o.stamp_ns for o in s.arm_command.origin) for s in tracked])
+        idx = np.clip(np.searchsorted(tt, src), 0, len(tt) - 1)
+        err = np.rad2deg(np.array([s.joint_rad for s in tracked]) - tq[idx])
+        rmse = np.sqrt((err**2).mean(axis=0))
+        report["tracking"] = {
+            "joint_rmse_deg": {"mean": float(rmse.mean()), "per_joint": rmse.round(3).tolist()}
+        }
+    if states and hand_t:
+        ht, hf, hg = np.array(hand_t), np.array(hand_f), np.array(hand_g)
+        pairs = []
+        for s in states:
+            if s.gesture != "power" or not s.header.origin:
+                continue
+            i = min(int(np.searchsorted(ht, min(o.stamp_ns for o in s.header.origin))), len(ht) - 1)
+            if hg[i] == "power":
+                pairs.append((s.grasp_force_n, hf[i], s.desired_force_n))
+        if pairs:
+            p = np.array(pairs)
+            report["force"] = {
+                "rmse_n": float(np.sqrt(np.mean((p[:, 0] - p[:, 1]) ** 2))),
+                "desired_vs_truth_rmse_n": float(np.sqrt(np.mean((p[:, 2] - p[:, 1]) ** 2))),
+                "note": "measured fingertip force (contacts) and the controller's desired force vs the operator's true force",
+            }
+    lat = analyse(recording)
+    lat.pop("_samples", None)
+    act = lat.get("actuation_ms", {})
+    report["latency"] = {
+        "end_to_end_ms": act.get("sEMG → finger actuation", {}),
+        "motion_to_joint_ms": act.get("IMU → arm joint actuation", {}),
+        "per_hop_ms": {
+            k: v["hops"]
+            for k, v in lat["streams"].items()
+            if k in (keys.ROBOT_STATE, keys.HAND_INTENT, keys.JOINT_TARGET)
+        },
+        "clock": lat["clock"],
+        "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",
+    }
+    return report
