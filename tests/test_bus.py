@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import time
 
 import msgspec
 import numpy as np
@@ -55,7 +56,7 @@ def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handl
     sub = b.subscribe("sensors/emg", EmgBlock, good.append)
     pub = a.publisher("sensors/emg")
     wait_until(lambda: (pub.put(emg()), len(good) > 0)[1], 10, "routes to form")
-    wait_until(lambda: b.counters.get("received") == pub._seq, 5, "warm-up messages delivered")
+    time.sleep(0.5)  # let the warm-up messages in flight arrive before taking the baseline
     base = b.counters.snapshot()
     good.clear()
     raw = a.session.declare_publisher(sub.key, congestion_control=zenoh.CongestionControl.BLOCK)

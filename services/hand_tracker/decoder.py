@@ -84,7 +84,7 @@ class IntentDecoder:
         if est is not None:
             if gesture != self._grasp:
                 est.reset()
-            out = est.estimate(f.envelope)
+            out = est.estimate_from(f)
             force = float(out[-1])
             st = getattr(est, "state", None)
             if st is not None:

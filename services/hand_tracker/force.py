@@ -32,6 +32,10 @@ class ForceEstimator:
     def reset(self) -> None:
         pass
 
+    def estimate_from(self, features) -> np.ndarray:
+        """Live path: pick this estimator's input from the FeatureStream output (envelope)."""
+        return self.estimate(features.envelope)
+
     def to_dict(self) -> dict:
         return {"name": self.name, **{k: v for k, v in vars(self).items() if not k.startswith("_")}}
 
@@ -163,6 +167,9 @@ class Ridge(ForceEstimator):
     def curve(self, X):
         X = np.atleast_2d(X)
         return np.column_stack([(X - self.mean) / self.scale, np.ones(len(X))]) @ self.w
+
+    def estimate_from(self, features) -> np.ndarray:
+        return self.curve(features.mav_force)
 
 
 def make_estimator(name: str, rate_hz: float = 1000.0) -> ForceEstimator:

@@ -134,8 +134,24 @@ class ForceModel:
         return p
 
     @classmethod
-    def load(cls, path: str | Path, n_channels: int | None = None) -> ForceModel:
+    def load(cls, path: str | Path, n_channels: int | None = None, rate_hz: float = 1000.0) -> ForceModel:
         p = Path(path)
+        if p.suffix == ".npz":  # the TCN (`myolink train force --model tcn`)
+            from services.hand_tracker.tcn import TcnForce, load_tcn
+
+            if not p.exists():
+                raise ModelError(
+                    f"force model {p} does not exist: train one with `myolink train force --model tcn`"
+                )
+            try:
+                weights, channels = load_tcn(p)
+            except (OSError, ValueError, KeyError) as e:
+                raise ModelError(
+                    f"force model {p} is corrupt ({e}): retrain with `myolink train force`"
+                ) from None
+            check_channels(p, "force", channels, n_channels)
+            grasps = {g: TcnForce(weights, rate_hz, limit) for g, limit in (("power", 35.0), ("pinch", 15.0))}
+            return cls(grasps, channels, rate_hz)
         d = _read_json(p, "force")
         try:
             m = cls({g: estimator_from_dict(e) for g, e in d["per_grasp"].items()}, int(d["n_channels"]),

@@ -24,11 +24,12 @@ class HandTrackerService(Service[HandTrackerConfig]):
     def start(self) -> None:
         c = self.config
         gesture = GestureModel.load(c.gesture_model, c.n_channels)
-        force = ForceModel.load(c.force_model, c.n_channels)
+        force = ForceModel.load(c.force_model, c.n_channels, rate_hz=gesture.rate_hz)
         self.decoder = IntentDecoder(gesture, force, vote=c.vote)
         self.rate_hz = gesture.rate_hz
         self._lock = threading.Lock()
         self._stale = True
+        self._seen_s = 0.0
         self.last_intent: HandIntent | None = None
         self._pub = self.bus.publisher(keys.HAND_INTENT)
         self._sub = self.bus.subscribe(keys.EMG, EmgBlock, self._on_emg)
@@ -46,6 +47,9 @@ class HandTrackerService(Service[HandTrackerConfig]):
             return
         with self._lock:
             it = self.decoder(block)
+            self._seen_s += block.shape[0] / self.rate_hz
+        if self._seen_s < self.config.warmup_s:
+            return  # the 250 ms force window is not full yet: its first outputs would be too low
         intent = HandIntent(
             header=Header.derived_from(msg.header),
             gesture=it.gesture,

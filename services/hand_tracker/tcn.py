@@ -151,6 +151,50 @@ class NumpyTCN:
         return float(self.sequence(window[-RECEPTIVE_FIELD:])[-1])
 
 
+class TcnForce:
+    """The TCN as a live force estimator: MAV rows decimated to 100 Hz, z-scored with running
+    statistics (training z-scored per recording; a running estimate is the live equivalent),
+    the newest output scaled from "fraction of the recording's maximum" to newtons."""
+
+    name = "tcn"
+
+    def __init__(
+        self, weights: dict[str, np.ndarray], rate_hz: float, scale_n: float, norm_tau_s: float = 20.0
+    ) -> None:
+        self.net = NumpyTCN(weights)
+        self.hop = max(1, round(rate_hz / FEATURE_RATE_HZ))
+        self.scale_n = scale_n
+        self._alpha = 1.0 / (norm_tau_s * FEATURE_RATE_HZ)
+        self._mean: np.ndarray | None = None
+        self._var: np.ndarray | None = None
+        self._rows: list[np.ndarray] = []
+        self._phase = 0
+        self._last = 0.0
+
+    def reset(self) -> None:
+        pass  # the window and the running statistics carry on across gestures
+
+    def estimate_from(self, features) -> np.ndarray:
+        for row in features.mav[(self.hop - self._phase) % self.hop :: self.hop]:
+            if self._mean is None:
+                self._mean, self._var = row.copy(), np.full_like(row, float(np.var(row)) + 1e-9)
+            self._mean += self._alpha * (row - self._mean)
+            self._var += self._alpha * ((row - self._mean) ** 2 - self._var)
+            self._rows.append((row - self._mean) / np.sqrt(self._var + 1e-12))
+            del self._rows[:-RECEPTIVE_FIELD]
+            self._last = max(0.0, self.net.newest(np.array(self._rows))) * self.scale_n
+        self._phase = (self._phase + len(features.mav)) % self.hop
+        return np.array([self._last])
+
+
+def load_tcn(path: str | Path) -> tuple[dict[str, np.ndarray], int]:
+    with np.load(path, allow_pickle=False) as z:
+        if str(z.get("kind", "")) != "tcn":
+            raise ValueError(f"{path} is not a TCN model")
+        weights = {k: z[k] for k in z.files if "." in k}
+        return weights, int(z["n_channels"])
+
+
 def leave_one_group_out(recs: list[Recording], epochs: int = 30) -> dict:
     from services.hand_tracker.evaluate import prmse, r2_score, summarise
 

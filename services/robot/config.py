@@ -11,3 +11,4 @@ class RobotConfig(ServiceConfig):
     f_min_n: float = 2.0  # minimum holding force (DESIGN §8)
     k_h: float = 1.0  # desired grasp force = k_h · intent force
     force_rate_n_s: float = 40.0  # how fast the applied grasp force may change (smooth recovery)
+    recovery_s: float = 0.5  # after stale intent while holding: a release must persist this long

@@ -32,7 +32,9 @@ POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring
 }
 ACTIVE = {"power": FINGERS, "pinch": ("index", "thumb"), "open": (), "rest": ()}
 HAND_KP, HAND_KD = 0.6, 0.02
-GRASP_KP = 0.05
+GRASP_KP = (
+    HAND_KP  # a softer spring (0.05) tracked force better but let the cylinder slip under the live estimate
+)
 
 
 class Reference:

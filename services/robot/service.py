@@ -48,6 +48,7 @@ class RobotService(Service[RobotConfig]):
         self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
         self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0}
         self._flags: set[str] = set()
+        self._recovering_since = 0
         self._started_ns = now_ns()
         self._pub = self.bus.publisher(keys.ROBOT_STATE)
         self._targets = self.bus.subscribe(keys.JOINT_TARGET, JointTarget, self._on_target)
@@ -95,7 +96,16 @@ class RobotService(Service[RobotConfig]):
         c = self.config
         age = self._intents.age_ns(now_ns)
         holding = self.gesture in ("power", "pinch")
-        if intent is not None and age is not None and age < c.max_intent_age_ms * 1e6:
+        fresh = intent is not None and age is not None and age < c.max_intent_age_ms * 1e6
+        if fresh and self.hand_mode == "hold" and holding and not self._recovering_since:
+            self._recovering_since = now_ns  # intents are back: trust them only once they are steady
+        recovering = bool(self._recovering_since) and now_ns - self._recovering_since < c.recovery_s * 1e9
+        if fresh and recovering and intent.gesture not in ("power", "pinch"):
+            # a restarted hand tracker's first decisions come from half-filled windows:
+            # a release only counts once it persists past the recovery window
+            wanted = max(self.force_cmd, c.f_min_n)
+        elif fresh:
+            self._recovering_since = 0
             self.hand_mode = "tracking"
             if new:
                 self._applied_intent, self._hand_applied_ns = intent, now_ns

@@ -118,3 +118,20 @@ def test_flat_and_saturated_channels_are_detected():
         b[:, 3] = np.clip(b[:, 3] * 50, -1, 1)  # amplifier rails
         mon(b)
     assert mon.flat == [1] and mon.saturated == [3]
+
+
+def test_the_tcn_is_selectable_as_the_live_force_model(models, tmp_path):
+    pytest.importorskip("torch")
+    from services.hand_tracker import tcn
+
+    net = tcn.build(8)
+    net.eval()
+    path = tcn.save_model(tmp_path / "tcn.npz", tcn.export(net), 8)
+    force = ForceModel.load(path, n_channels=8, rate_hz=1000.0)
+    assert force.kind == "tcn"
+    dec = IntentDecoder(GestureModel.load(models[0]), force)
+    s = synthetic_session(seed=4)
+    forces = [dec(s.emg[i : i + 5]).force_n for i in range(0, 20000, 5)]
+    assert all(np.isfinite(f) and 0 <= f <= 35 for f in forces)
+    with pytest.raises(ModelError, match="trained for 8 channels, the stream has 6"):
+        ForceModel.load(path, n_channels=6)
