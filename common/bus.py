@@ -70,21 +70,25 @@ class Publisher(Generic[M]):
         self._bus = bus
         self._z = z
         self._seq = 0
+        self._counts = bus.counters.values
+        self._service = bus.service
 
     def put(self, msg: M) -> None:
         h = msg.header
-        h.seq = self._seq
-        self._seq += 1
+        seq = h.seq = self._seq
+        self._seq = seq + 1
         send = now_ns()
-        if h.stamp_ns == 0:
+        if not h.stamp_ns:
             h.stamp_ns = send
-        if h.hops and h.hops[-1].send_ns == OPEN_HOP:
-            h.hops[-1].send_ns = send
+        hops = h.hops
+        if hops and hops[-1].send_ns == OPEN_HOP:
+            hops[-1].send_ns = send
         else:  # a source: its "receive" is the moment the data was measured
-            h.hops.append(Hop(self._bus.service, h.stamp_ns, send))
-        if not h.origin:
-            h.origin = [Origin(self.stream, h.seq, h.stamp_ns)]
-        self.put_encoded(encode(msg))
+            hops.append(Hop(self._service, h.stamp_ns, send))
+            if not h.origin:
+                h.origin = [Origin(self.stream, seq, h.stamp_ns)]
+        self._z.put(encode(msg))
+        self._counts["published"] += 1
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Block until some subscriber matches this key (or timeout); True if one does.
@@ -100,7 +104,7 @@ class Publisher(Generic[M]):
     def put_encoded(self, payload: bytes) -> None:
         """Send an already-encoded message unchanged (replay, benchmarks)."""
         self._z.put(payload)
-        self._bus.counters.add("published")
+        self._counts["published"] += 1
 
 
 class Subscription(Generic[M]):
@@ -118,7 +122,8 @@ class Subscription(Generic[M]):
         self.stream = stream
         self.key = keys.key(bus.rig, stream)
         self._bus = bus
-        self._decoder = msgspec.msgpack.Decoder(msg_type)
+        self._decode = msgspec.msgpack.Decoder(msg_type).decode
+        self._counts = bus.counters.values
         self._check = msg_type.check if msg_type.check is not Message.check else None
         self._handler = handler
         self._queue: collections.deque[M] = collections.deque(maxlen=queue_size)
@@ -128,11 +133,13 @@ class Subscription(Generic[M]):
         self._z = bus.session.declare_subscriber(self.key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        bus = self._bus
+        # the hot path (every message of every stream): kept to as few Python steps as possible,
+        # since each costs microseconds when the loop wakes up cold at 1 kHz
         recv = now_ns()
-        bus.counters.add("received")
+        bus = self._bus
+        self._counts["received"] += 1
         try:
-            msg = self._decoder.decode(sample.payload.to_bytes())
+            msg = self._decode(sample.payload.to_bytes())
             if self._check is not None:
                 self._check(msg)
         except (msgspec.DecodeError, msgspec.ValidationError) as e:

@@ -16,16 +16,16 @@ class Counters:
     """
 
     def __init__(self) -> None:
-        self._values: dict[str, int] = defaultdict(int)
+        self.values: dict[str, int] = defaultdict(int)  # hot paths increment this directly
 
     def add(self, name: str, n: int = 1) -> None:
-        self._values[name] += n
+        self.values[name] += n
 
     def get(self, name: str) -> int:
-        return self._values.get(name, 0)
+        return self.values.get(name, 0)
 
     def snapshot(self) -> dict[str, int]:
-        return dict(self._values)
+        return dict(self.values)
 
     def total(self, prefix: str) -> int:
         return sum(v for k, v in self.snapshot().items() if k == prefix or k.startswith(prefix + "."))

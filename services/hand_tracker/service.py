@@ -32,6 +32,8 @@ class HandTrackerService(Service[HandTrackerConfig]):
         self._seen_s = 0.0
         self.last_intent: HandIntent | None = None
         self._pub = self.bus.publisher(keys.HAND_INTENT)
+        self.bus.serve(keys.ctl(self.name, "train"), self._ctl_train)
+        self._training: threading.Thread | None = None
         self._sub = self.bus.subscribe(keys.EMG, EmgBlock, self._on_emg)
 
     def _on_emg(self, msg: EmgBlock) -> None:
@@ -60,6 +62,37 @@ class HandTrackerService(Service[HandTrackerConfig]):
         )
         self._pub.put(intent)
         self.last_intent = intent
+
+    def _ctl_train(self, request: dict) -> dict:
+        """Retrain remotely: {"source": "synthetic", "seed": 1} trains both models on a synthetic
+        cued session in the background, saves them to the configured files and swaps them in."""
+        if request.get("source", "synthetic") != "synthetic":
+            return {
+                "error": "remote training supports source 'synthetic'; use `myolink train gesture --live` for a person"
+            }
+        if self._training is not None and self._training.is_alive():
+            return {"training": True, "note": "already training"}
+        self._training = threading.Thread(
+            target=self._train, args=(int(request.get("seed", 1)),), daemon=True
+        )
+        self._training.start()
+        return {
+            "training": True,
+            "gesture_model": self.config.gesture_model,
+            "force_model": self.config.force_model,
+        }
+
+    def _train(self, seed: int) -> None:
+        from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
+
+        session = synthetic_session(seed=seed, n_channels=self.config.n_channels)
+        gesture, force = fit_gesture(session), fit_force(session)
+        gesture.save(self.config.gesture_model)
+        force.save(self.config.force_model)
+        with self._lock:
+            self.decoder = IntentDecoder(gesture, force, vote=self.config.vote)
+        self.bus.counters.add("trainings")
+        self.log.info("retrained on a synthetic cued session (seed %d) and swapped the models in", seed)
 
     def step(self, now_ns: int) -> None:
         age = self._sub.age_ns(now_ns)

@@ -87,3 +87,24 @@ def test_bad_model_file_stops_the_service_with_one_clear_line(tmp_path, model_fi
         problem
     ]
     assert expected in r.stderr and "myolink train gesture" in r.stderr
+
+
+def test_remote_training_over_ctl_saves_and_swaps_the_models(hub, tmp_path, model_files):
+    import shutil
+
+    g, f = tmp_path / "g.json", tmp_path / "f.json"
+    shutil.copy(model_files[0], g)
+    shutil.copy(model_files[1], f)
+    before = g.stat().st_mtime_ns
+    alive = alive_set(hub)
+    hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"')
+    wait_until(lambda: "hand_tracker" in alive, 30, "hand tracker alive")
+    [answer] = hub.bus.ask(keys.ctl("hand_tracker", "train"), {"source": "synthetic", "seed": 3}, timeout_s=5)
+    assert answer["training"] is True
+
+    def trainings() -> int:
+        a = hub.bus.ask(keys.ctl("hand_tracker", "status"), timeout_s=2)
+        return a[0]["counters"].get("trainings", 0) if a else 0
+
+    wait_until(lambda: trainings() == 1, 60, "training finished")
+    assert g.stat().st_mtime_ns > before
