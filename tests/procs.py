@@ -68,3 +68,10 @@ def read_events(path: Path) -> list[dict]:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def alive_set(hub: Hub) -> set[str]:
+    """Services of the hub's rig whose liveliness token is present, kept up to date."""
+    alive: set[str] = set()
+    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
+    return alive

@@ -14,16 +14,10 @@ import pytest
 from common import keys
 from common.mcap_io import McapReader, verify
 from common.messages import EmgBlock
-from tests.procs import REPO, SHARED_DATA, stop, wait_until
+from tests.procs import REPO, SHARED_DATA, alive_set, stop, wait_until
 
 pytestmark = pytest.mark.integration
 GRIP = SHARED_DATA / "grip-force-myo-fsr"
-
-
-def alive_set(hub) -> set[str]:
-    alive: set[str] = set()
-    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
-    return alive
 
 
 @pytest.mark.slow

@@ -14,15 +14,9 @@ from common.clock import now_ns
 from common.messages import Header, ImuSample, JointTarget
 from common.rotations import matrix_to_quat
 from services.arm_tracker.calibration import Calibration
-from tests.procs import stop, wait_until
+from tests.procs import alive_set, stop, wait_until
 
 pytestmark = pytest.mark.integration
-
-
-def alive_set(hub) -> set[str]:
-    alive: set[str] = set()
-    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
-    return alive
 
 
 def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_path):

@@ -12,7 +12,7 @@ import pytest
 from common import keys
 from common.clock import now_ns
 from common.messages import EmgBlock, HandIntent, Header, NDArray
-from tests.procs import REPO, wait_until
+from tests.procs import REPO, alive_set, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -24,12 +24,6 @@ def model_files(tmp_path_factory):
         subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(d / f"{kind}.json")],
                        cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
     return d / "gesture.json", d / "force.json"
-
-
-def alive_set(hub) -> set[str]:
-    alive: set[str] = set()
-    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
-    return alive
 
 
 def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, model_files):

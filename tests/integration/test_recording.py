@@ -15,15 +15,9 @@ from common import keys
 from common.clock import now_ns
 from common.latency import analyse
 from common.mcap_io import McapReader, verify
-from tests.procs import stop, wait_until
+from tests.procs import alive_set, stop, wait_until
 
 pytestmark = pytest.mark.integration
-
-
-def alive_set(hub) -> set[str]:
-    alive: set[str] = set()
-    hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
-    return alive
 
 
 def test_recorder_keeps_every_message_of_a_1khz_publisher_for_30s(hub, tmp_path):
