@@ -23,6 +23,7 @@ from services.robot.sim import RobotSim
 
 GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}
 LIFT_MIN_M = 0.03
+MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 
 
 class RobotService(Service[RobotConfig]):
@@ -64,6 +65,17 @@ class RobotService(Service[RobotConfig]):
 
     # -- the 1 kHz step ---------------------------------------------------------------------------
     def step(self, now_ns: int) -> None:
+        """Run as many 1 ms physics steps as wall time asks for (at most MAX_CATCH_UP), so the
+        simulation keeps real time even when the OS delays a tick on a loaded machine."""
+        due = int((now_ns - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
+        if due > MAX_CATCH_UP:
+            self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
+            self._step_count += due - MAX_CATCH_UP
+            due = MAX_CATCH_UP
+        for _ in range(max(due, 0)):
+            self._tick(now_ns)
+
+    def _tick(self, now_ns: int) -> None:
         c = self.config
         sim = self.sim
         with self._lock:
