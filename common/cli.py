@@ -211,6 +211,15 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_render(args: argparse.Namespace) -> int:
+    from services.robot.render import render_recording
+
+    out = args.out or str(Path(args.file).with_suffix("")) + "_frames"
+    frames = render_recording(args.file, out, every_s=args.every)
+    print(f"wrote {len(frames)} frames to {out}")
+    return 0
+
+
 def cmd_ctl(args: argparse.Namespace) -> int:
     from common import keys
     from common.bus import Bus, BusConfig
@@ -355,6 +364,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
     add_commands(sub)
+
+    p = sub.add_parser("render", help="PNG frames of a recording's robot states (headless)")
+    p.add_argument("file")
+    p.add_argument("--out", help="folder for the frames (default: FILE_frames)")
+    p.add_argument("--every", type=float, default=0.5, help="seconds between frames")
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("services", help="list the services")
     p.set_defaults(func=cmd_services)

@@ -23,6 +23,7 @@ class RobotState(Message):
     arm_mode: str  # "tracking" | "hold" (stale targets: hold position and damp)
     hand_mode: str  # "tracking" | "hold" (stale intent while holding: keep at least f_min)
     flags: list[str] = []  # "torque_clamped", "force_clamped", ...
+    object_quat_wxyz: dict[str, list[float]] = {}
     arm_command: Header | None = None
     arm_applied_ns: int = 0
     hand_applied_ns: int = 0

@@ -173,6 +173,7 @@ class RobotService(Service[RobotConfig]):
                 desired_force_n=self.force_cmd,
                 gesture=self.gesture,
                 object_pos_m={o.name: sim.object_pos(o.name).tolist() for o in sim.objects},
+                object_quat_wxyz={o.name: sim.object_quat(o.name).tolist() for o in sim.objects},
                 arm_mode=self.arm_mode,
                 hand_mode=self.hand_mode,
                 flags=sorted(self._flags),

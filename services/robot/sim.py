@@ -56,6 +56,22 @@ class RobotSim:
     def object_pos(self, name: str) -> np.ndarray:
         return self.data.xpos[self.object_body[name]].copy()
 
+    def object_quat(self, name: str) -> np.ndarray:
+        return self.data.xquat[self.object_body[name]].copy()
+
+    def set_state(self, arm_q, finger_q, objects: dict[str, tuple[list[float], list[float]]]) -> None:
+        """Pose the model from a recorded state (for rendering): joints and object poses."""
+        d = self.data
+        d.qpos[self.arm_q] = arm_q
+        d.qpos[self.hand_q] = finger_q
+        for name, (pos, quat) in objects.items():
+            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"{name}_free")
+            adr = self.model.jnt_qposadr[jid]
+            d.qpos[adr : adr + 3] = pos
+            if quat:
+                d.qpos[adr + 3 : adr + 7] = quat
+        mujoco.mj_forward(self.model, d)
+
     def step(self, gesture: str, force_n: float, hold: bool = False) -> None:
         """One 1 ms step towards the reference's current point."""
         q_ref, qd_ref = self.reference.at(self.time)
