@@ -85,7 +85,3 @@ def section(tree: dict, name: str, struct: type[T], source: str = "config") -> T
     except msgspec.ValidationError as e:
         where = str(e).replace("$", f"[{name}]", 1) if "$" in str(e) else f"{e} (in [{name}])"
         raise ConfigError(f"{source}: {where}") from None
-
-
-def to_toml_dict(obj: msgspec.Struct) -> dict:
-    return msgspec.to_builtins(obj)

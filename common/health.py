@@ -27,9 +27,6 @@ class Counters:
     def snapshot(self) -> dict[str, int]:
         return dict(self.values)
 
-    def total(self, prefix: str) -> int:
-        return sum(v for k, v in self.snapshot().items() if k == prefix or k.startswith(prefix + "."))
-
 
 class BurstLog:
     """Log the first event of a burst, then at most one summary line per `interval_s`.

@@ -9,7 +9,6 @@ the monotonic offset is kept in the `myolink` metadata record so latency tools c
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -209,12 +208,3 @@ def verify(path: str | Path) -> McapReport:
     for _ in reader.messages():
         pass
     return reader.report
-
-
-def wait_for_file(path: Path, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if path.exists() and path.stat().st_size > 0:
-            return True
-        time.sleep(0.05)
-    return False

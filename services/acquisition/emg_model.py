@@ -46,11 +46,6 @@ def activation_for_force(force_n: np.ndarray, gesture: str, beta: float) -> np.n
     return ((1.0 + beta) ** frac - 1.0) / beta
 
 
-def force_for_activation(a: np.ndarray, gesture: str, beta: float) -> np.ndarray:
-    fmax = FORCE_MAX_N.get(gesture, 0.0)
-    return fmax * np.log1p(beta * np.clip(a, 0, 1)) / np.log1p(beta)
-
-
 def spatial_patterns(n_channels: int) -> np.ndarray:
     """(4 gestures, C) weights: electrodes around the forearm, each gesture centred elsewhere."""
     angles = 2 * np.pi * np.arange(n_channels) / n_channels
