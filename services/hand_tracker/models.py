@@ -42,6 +42,16 @@ def _read_json(path: Path, kind: str) -> dict:
     return d
 
 
+def _construct(path: Path, kind: str, build):
+    """Build a model from its parsed file; a missing or mistyped field is a clear error."""
+    try:
+        return build()
+    except (KeyError, TypeError, ValueError) as e:
+        raise ModelError(
+            f"{kind} model {path} is incomplete ({e!r}): retrain with `myolink train {kind}`"
+        ) from None
+
+
 def check_channels(path: Path, kind: str, trained: int, stream: int | None) -> None:
     if stream is not None and trained != stream:
         raise ModelError(
@@ -69,13 +79,8 @@ class GestureModel:
     def load(cls, path: str | Path, n_channels: int | None = None) -> GestureModel:
         p = Path(path)
         d = _read_json(p, "gesture")
-        try:
-            m = cls(ExtremeLearningMachine.from_dict(d["elm"]), int(d["n_channels"]), float(d["rate_hz"]),
-                    float(d["window_s"]), float(d["rest_threshold"]))  # fmt: skip
-        except (KeyError, TypeError, ValueError) as e:
-            raise ModelError(
-                f"gesture model {p} is incomplete ({e!r}): retrain with `myolink train gesture`"
-            ) from None
+        m = _construct(p, "gesture", lambda: cls(ExtremeLearningMachine.from_dict(d["elm"]), int(d["n_channels"]),
+                       float(d["rate_hz"]), float(d["window_s"]), float(d["rest_threshold"])))  # fmt: skip
         check_channels(p, "gesture", m.n_channels, n_channels)
         return m
 
@@ -153,12 +158,7 @@ class ForceModel:
             grasps = {g: TcnForce(weights, rate_hz, limit) for g, limit in (("power", 35.0), ("pinch", 15.0))}
             return cls(grasps, channels, rate_hz)
         d = _read_json(p, "force")
-        try:
-            m = cls({g: estimator_from_dict(e) for g, e in d["per_grasp"].items()}, int(d["n_channels"]),
-                    float(d["rate_hz"]))  # fmt: skip
-        except (KeyError, TypeError, ValueError) as e:
-            raise ModelError(
-                f"force model {p} is incomplete ({e!r}): retrain with `myolink train force`"
-            ) from None
+        m = _construct(p, "force", lambda: cls({g: estimator_from_dict(e) for g, e in d["per_grasp"].items()},
+                       int(d["n_channels"]), float(d["rate_hz"])))  # fmt: skip
         check_channels(p, "force", m.n_channels, n_channels)
         return m
