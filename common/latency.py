@@ -27,6 +27,7 @@ class _HeaderOnly(msgspec.Struct):
     hand_applied_ns: int = 0
     arm_applied_ns: int = 0
     arm_command: Header | None = None
+    applied_ns: int = 0  # ProsthesisState: when the intent behind it was applied
 
 
 _decoder = msgspec.json.Decoder(_HeaderOnly)
@@ -53,6 +54,8 @@ def analyse(path: str | Path) -> dict[str, Any]:
         e2e[stream].append((recv - oldest) / 1e6)
         to_rec[stream].append((recv - h.hops[-1].send_ns) / 1e6)
         hop_names.setdefault(stream, [hop.service for hop in h.hops])
+        if msg.applied_ns and h.origin:
+            applied["sEMG → prosthesis actuation"].append((msg.applied_ns - oldest) / 1e6)
         if msg.hand_applied_ns and h.origin:
             applied["sEMG → finger actuation"].append((msg.hand_applied_ns - oldest) / 1e6)
         if msg.arm_applied_ns and msg.arm_command is not None and msg.arm_command.origin:

@@ -13,6 +13,7 @@ SERVICES: dict[str, str] = {
     "arm_tracker": "services.arm_tracker.service:ArmTrackerService",
     "hand_tracker": "services.hand_tracker.service:HandTrackerService",
     "robot": "services.robot.service:RobotService",
+    "prosthesis": "services.prosthesis.service:ProsthesisService",
     "loadgen": "services.loadgen.service:LoadgenService",
     "recorder": "services.recorder.service:RecorderService",
     "replay": "services.replay.service:ReplayService",

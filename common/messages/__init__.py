@@ -13,6 +13,7 @@ import msgspec
 from common.messages.base import BadMessage, Message
 from common.messages.header import OPEN_HOP, Header, Hop, NDArray, Origin
 from common.messages.intent import GESTURES, HandIntent, JointTarget
+from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue
 from common.messages.robot import RobotState
 from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
@@ -30,6 +31,7 @@ ALL_TYPES: tuple[type[Message], ...] = (
     Probe,
     CalibrationCue,
     RobotState,
+    ProsthesisState,
 )
 AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
 TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
@@ -78,6 +80,7 @@ __all__ = [
     "NDArray",
     "Origin",
     "Probe",
+    "ProsthesisState",
     "RobotState",
     "any_decoder",
     "encode",

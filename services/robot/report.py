@@ -68,11 +68,12 @@ def task_report(recording: str | Path) -> dict:
     act = lat.get("actuation_ms", {})
     report["latency"] = {
         "end_to_end_ms": act.get("sEMG → finger actuation", {}),
+        "sEMG_to_prosthesis_ms": act.get("sEMG → prosthesis actuation", {}),
         "motion_to_joint_ms": act.get("IMU → arm joint actuation", {}),
         "per_hop_ms": {
             k: v["hops"]
             for k, v in lat["streams"].items()
-            if k in (keys.ROBOT_STATE, keys.HAND_INTENT, keys.JOINT_TARGET)
+            if k in (keys.ROBOT_STATE, keys.PROSTHESIS_STATE, keys.HAND_INTENT, keys.JOINT_TARGET)
         },
         "clock": lat["clock"],
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",

@@ -1,0 +1,147 @@
+"""Per-finger grasp force control: approach, contact, force tracking, release, sensor faults.
+
+Three force laws share one finger life cycle (DESIGN §8): LIA + MPC (ours, after Wu & Wu),
+admittance control, and LIA + PID. A controller sees only what the real one does: its cylinder
+position and its phalanx pressure readings.
+
+Life cycle: `open` (target 0: retract) → `approach` (close at a set speed until a sensor feels the
+object) → `track` (the force law) → back to `open` when the target drops to 0. A pressure sensor
+that saturates, or a finger that reads exactly zero while pressed past its contact point, puts
+the finger in `fault`: it holds its position until released (DESIGN §5: never crush).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.prosthesis.cylinder import CONTROL_DT_S, CylinderSpec
+from services.prosthesis.lia import LiaParams, LinearIterativeApproximator
+from services.prosthesis.mpc import CylinderMpc, MpcParams
+from services.prosthesis.sensors import FULL_SCALE_N
+
+MODES = ("mpc", "admittance", "pid")
+LIMIT_MARGIN = 0.85  # the force laws aim no higher than this share of the object's limit
+NO_CLOSER = 0.92  # above this share of the limit a finger may hold or open, never close
+
+
+@dataclass
+class FingerParams:
+    contact_n: float = 0.1  # a reading above this means the object is touched
+    approach_mm_s: float = 4.0  # ~40 mm/s at the fingertip
+    saturated_samples: int = 3
+    zero_samples: int = 5
+    zero_margin_mm: float = 0.4  # pressed this far past contact and still reading 0 → sensor fault
+    pid: tuple[float, float, float] = (1.6, 4.0, 0.002)  # on the LIA position error (Ki in 1/s, Kd in s)
+    admittance_b: float = 0.6  # N·s/mm: virtual damping; x' = (F_r − F)/B through a virtual mass
+    admittance_m: float = 0.02  # N·s²/mm
+    lia: LiaParams = field(default_factory=LiaParams)
+    mpc: MpcParams = field(default_factory=MpcParams)
+
+
+def clamp_target(force_n: float, limit_n: float) -> tuple[float | None, str]:
+    """A usable target and why it was changed: NaN → None (keep the last one), < 0 → 0, > limit."""
+    if not math.isfinite(force_n):
+        return None, "target_nan"
+    if force_n < 0:
+        return 0.0, "target_negative"
+    if force_n > limit_n:
+        return limit_n, "target_clamped"
+    return force_n, ""
+
+
+class FingerController:
+    def __init__(self, cylinder: CylinderSpec, mode: str = "mpc", limit_n: float = 10.0,
+                 params: FingerParams | None = None) -> None:  # fmt: skip
+        self.p = params or FingerParams()
+        self.cyl = cylinder
+        self.limit_n = limit_n
+        self.a = cylinder.a(CONTROL_DT_S)
+        self.max_step = cylinder.speed_mm_s * CONTROL_DT_S
+        self.lia = LinearIterativeApproximator(self.p.lia)
+        self.mpc = CylinderMpc(self.a, cylinder.stroke_mm, self.max_step, self.p.mpc)
+        self.mode = mode
+        self.phase = "open"
+        self.u = 0.0
+        self.x_contact = 0.0
+        self.x_d = 0.0
+        self._x_prev = 0.0
+        self._integral = 0.0
+        self._velocity = 0.0
+        self._error = 0.0
+        self._saturated = self._zero = 0
+        self.fault = ""
+
+    def set_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
+        self.mode = mode
+        self._integral = self._velocity = self._error = 0.0
+        self.x_d = self.u
+
+    def step(self, target_n: float, x_mm: float, pressures_n: np.ndarray) -> float:
+        """The cylinder command (mm) for this control period."""
+        force = float(pressures_n.sum())
+        if target_n <= 0.0:
+            self.phase, self.fault = "open", ""
+            self.u = 0.0
+        elif self.phase == "fault":
+            pass  # hold the position where the fault was seen, until released
+        elif self._sensor_fault(x_mm, pressures_n):
+            self.phase = "fault"
+            self.u = x_mm
+        elif self.phase == "open" or (self.phase == "approach" and force < self.p.contact_n):
+            self.phase = "approach"
+            self.u = min(x_mm + self.p.approach_mm_s * CONTROL_DT_S / (1 - self.a), self.cyl.stroke_mm)
+        else:
+            if self.phase == "approach":  # first contact: the previous position had no force
+                self.phase = "track"
+                self.x_contact = self._x_prev
+                self.lia.reset(self.x_contact)
+                self.u = self.x_d = x_mm
+                self._integral = self._velocity = self._error = 0.0
+            self.u = self._track(target_n, force, x_mm)
+        self._x_prev = x_mm
+        return self.u
+
+    def _track(self, target: float, force: float, x: float) -> float:
+        self.lia.observe(force, x)
+        target = min(target, LIMIT_MARGIN * self.limit_n)
+        u = self._law(target, force, x)
+        if force > self.limit_n:  # pressing past what the object takes: back off, forget the push
+            self._integral = self._velocity = self._error = 0.0
+            u = self.x_d = max(min(u, x - self.max_step), 0.0)
+        elif force > NO_CLOSER * self.limit_n:  # close to the limit: never close further
+            u = min(u, x)
+        return u
+
+    def _law(self, target: float, force: float, x: float) -> float:
+        if self.mode == "admittance":  # M·v' + B·v = F_r − F moves a reference position
+            p = self.p
+            self._velocity += (
+                CONTROL_DT_S * (target - force - p.admittance_b * self._velocity) / p.admittance_m
+            )
+            self.x_d = float(np.clip(self.x_d + self._velocity * CONTROL_DT_S, 0.0, self.cyl.stroke_mm))
+            return self.x_d
+        self.x_d = self.lia.predict(target)
+        if self.mode == "mpc":
+            return self.mpc.solve(x, self.x_d, self.u)
+        kp, ki, kd = self.p.pid
+        error = self.x_d - x
+        self._integral = float(np.clip(self._integral + error * CONTROL_DT_S, -1.0, 1.0))
+        derivative = (error - self._error) / CONTROL_DT_S
+        self._error = error
+        return float(np.clip(x + kp * error + ki * self._integral + kd * derivative, 0.0, self.cyl.stroke_mm))
+
+    def _sensor_fault(self, x: float, pressures: np.ndarray) -> bool:
+        p = self.p
+        self._saturated = self._saturated + 1 if (pressures >= FULL_SCALE_N * 0.999).any() else 0
+        pressed = self.phase == "track" and x > self.x_contact + p.zero_margin_mm
+        self._zero = self._zero + 1 if pressed and not pressures.any() else 0
+        if self._saturated >= p.saturated_samples:
+            self.fault = "sensor_saturated"
+        elif self._zero >= p.zero_samples:
+            self.fault = "sensor_stuck_zero"
+        return bool(self.fault)

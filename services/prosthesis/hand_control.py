@@ -1,0 +1,45 @@
+"""The hand's controller: one FingerController per finger, the grasp → per-finger targets."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.prosthesis.control import MODES, FingerController, FingerParams
+from services.prosthesis.cylinder import CylinderSpec
+from services.prosthesis.mechanism import FINGERS, FingerGeometry
+
+GRASP_FINGERS = {"power": ("thumb", "index", "middle", "ring", "little"), "pinch": ("thumb", "index")}
+
+
+class HandController:
+    def __init__(self, mode: str = "mpc", limit_n: float = 10.0, fingers: tuple[FingerGeometry, ...] = FINGERS,
+                 params: FingerParams | None = None) -> None:  # fmt: skip
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {MODES}")
+        self.names = tuple(g.name for g in fingers)
+        self.fingers = [
+            FingerController(CylinderSpec(stroke_mm=g.stroke_mm), mode, limit_n, params) for g in fingers
+        ]
+        self.mode = mode
+
+    def set_mode(self, mode: str) -> None:
+        for f in self.fingers:
+            f.set_mode(mode)
+        self.mode = mode
+
+    def targets_for(self, gesture: str, grasp_force_n: float) -> np.ndarray:
+        """Per-finger targets: the grasp force shared by the fingers the grasp uses."""
+        active = GRASP_FINGERS.get(gesture, ())
+        share = grasp_force_n / len(active) if active else 0.0
+        return np.array([share if n in active else 0.0 for n in self.names])
+
+    def step(self, targets_n: np.ndarray, x_mm: np.ndarray, pressures_n: np.ndarray) -> np.ndarray:
+        return np.array([f.step(float(t), float(x), p)
+                         for f, t, x, p in zip(self.fingers, targets_n, x_mm, pressures_n, strict=True)])  # fmt: skip
+
+    @property
+    def phases(self) -> list[str]:
+        return [f.phase for f in self.fingers]
+
+    def solve_times_s(self) -> list[float]:
+        return [t for f in self.fingers for t in f.mpc.solve_times_s]

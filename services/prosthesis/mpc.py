@@ -1,0 +1,94 @@
+"""Model predictive control of one cylinder towards the LIA's position (DESIGN §8), as a QP.
+
+Model x(k+1) = a·x(k) + (1 − a)·u(k); decisions u(0..Nc−1), held after Nc; cost over Np steps
+Q(x − x_d)² + R u² + R_d Δu² + w0·max(x − x_d, 0) (the overshoot term is a slack variable, so
+the problem stays a QP); constraints: u within the stroke and every predicted step within the
+cylinder's rated speed. Solved by OSQP; the matrix is fixed, each solve only updates vectors and
+is warm-started from the last solution.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    horizon: int = 10  # N_p
+    control_horizon: int = 3  # N_c
+    q: float = 1.0
+    r: float = 1e-4
+    r_delta: float = 0.3  # tuned by a sweep (0.3, 1, 3 × k1 0.2, 0.5 × w0 0.05, 0.5): lowest RMSE overall
+    overshoot_w0: float = 0.05
+
+
+class CylinderMpc:
+    def __init__(
+        self, a: float, stroke_mm: float, max_step_mm: float, params: MpcParams | None = None
+    ) -> None:
+        self.p = p = params or MpcParams()
+        self.a, self.stroke, self.max_step = a, stroke_mm, max_step_mm
+        n_p, n_c = p.horizon, p.control_horizon
+        # x(k) = a^k x0 + sum_j a^(k-1-j) (1-a) u(min(j, Nc-1)),  k = 1..Np
+        self.phi = a ** np.arange(1, n_p + 1)
+        gamma = np.zeros((n_p, n_c))
+        for k in range(1, n_p + 1):
+            for j in range(k):
+                gamma[k - 1, min(j, n_c - 1)] += a ** (k - 1 - j) * (1 - a)
+        self.gamma = gamma
+        diff = np.eye(n_c) - np.eye(n_c, k=-1)  # Δu; Δu(0) = u(0) − u_prev
+        hessian = p.q * gamma.T @ gamma + p.r * np.eye(n_c) + p.r_delta * diff.T @ diff
+        self._diff = diff
+        big_p = sp.block_diag([2 * hessian, sp.csc_matrix((n_p, n_p))], format="csc")
+        # speed: (1-a)(u(k) - x(k)) within ±max_step for k < Nc, with x(0) = x0
+        prev_state = np.vstack([np.zeros((1, n_c)), gamma[: n_c - 1]])
+        speed = (1 - a) * (np.eye(n_c) - prev_state)
+        self._speed_phi = np.concatenate([[1.0], self.phi[: n_c - 1]]) * (1 - a)
+        rows = [
+            np.hstack([np.eye(n_c), np.zeros((n_c, n_p))]),  # stroke
+            np.hstack([-gamma, np.eye(n_p)]),  # s − x ≥ −x_d  (s ≥ x − x_d)
+            np.hstack([np.zeros((n_p, n_c)), np.eye(n_p)]),  # s ≥ 0
+            np.hstack([speed, np.zeros((n_c, n_p))]),
+        ]
+        self._a_matrix = sp.csc_matrix(np.vstack(rows))
+        self._solver = osqp.OSQP()
+        q0, lo, hi = self._vectors(0.0, 0.0, 0.0)
+        self._solver.setup(big_p, q0, self._a_matrix, lo, hi, verbose=False, warm_starting=True,
+                           polishing=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=4000)  # fmt: skip
+        self.solve_times_s: list[float] = []
+        self.failures = 0
+
+    def _vectors(self, x0: float, x_d: float, u_prev: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p = self.p
+        n_p, n_c = p.horizon, p.control_horizon
+        free = self.phi * x0 - x_d  # predicted error with u = 0
+        q_u = 2 * (p.q * self.gamma.T @ free) - 2 * p.r_delta * u_prev * self._diff.T[:, 0]
+        q = np.concatenate([q_u, np.full(n_p, p.overshoot_w0)])
+        inf = np.full(n_p, np.inf)
+        speed_mid = self._speed_phi * x0
+        lo = np.concatenate([np.zeros(n_c), self.phi * x0 - x_d, np.zeros(n_p), speed_mid - self.max_step])
+        hi = np.concatenate([np.full(n_c, self.stroke), inf, inf, speed_mid + self.max_step])
+        return q, lo, hi
+
+    def solve(self, x0: float, x_d: float, u_prev: float) -> float:
+        """The first input of the optimal sequence (mm)."""
+        start = time.perf_counter()
+        x_d = min(max(x_d, 0.0), self.stroke)
+        q, lo, hi = self._vectors(x0, x_d, u_prev)
+        self._solver.update(q=q, l=lo, u=hi)
+        result = self._solver.solve(raise_error=False)  # a failed solve falls back below
+        self.solve_times_s.append(time.perf_counter() - start)
+        if result.info.status_val not in (1, 2):  # solved, solved inaccurate
+            self.failures += 1
+            u = x0 + np.clip(x_d - x0, -self.max_step, self.max_step) / (1 - self.a)
+        else:
+            u = float(result.x[0])
+        # the solver's tolerance may leave u a hair outside its box: the box is a hard limit
+        lo_u = max(0.0, x0 - self.max_step / (1 - self.a))
+        hi_u = min(self.stroke, x0 + self.max_step / (1 - self.a))
+        return float(min(max(u, lo_u), hi_u))
