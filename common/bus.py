@@ -14,6 +14,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Generic, Literal, TypeVar
 
 import msgspec
@@ -22,7 +23,7 @@ import zenoh
 from common import keys
 from common.clock import now_ns
 from common.health import BurstLog, Counters
-from common.messages import OPEN_HOP, BadMessage, Hop, Message, Origin, encode
+from common.messages import OPEN_HOP, BadMessage, CorruptFrame, Hop, Message, Origin, encode, unframe
 
 log = logging.getLogger("myolink.bus")
 M = TypeVar("M", bound=Message)
@@ -41,12 +42,19 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     max_future_ns: int = DEFAULT_MAX_FUTURE_NS
     zenoh_config_file: str = ""  # a zenoh json5 file applied first (TLS, auth, ACL)
     zenoh_overrides: dict[str, Any] = {}  # zenoh config path -> value, applied last
+    credentials_dir: str = ""  # from `myolink security init`: authenticate (and TLS if ca.pem is there)
+    user: str = ""  # zenoh username; default: the service's name (the ACL's roles are by name)
 
 
-def zenoh_config(cfg: BusConfig) -> zenoh.Config:
+def zenoh_config(cfg: BusConfig, service: str = "") -> zenoh.Config:
     conf = zenoh.Config.from_file(cfg.zenoh_config_file) if cfg.zenoh_config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps(cfg.mode))
-    if cfg.listen:
+    if cfg.credentials_dir:
+        from common.security import client_settings
+
+        for path, value in client_settings(Path(cfg.credentials_dir), cfg.user or service).items():
+            conf.insert_json5(path, json.dumps(value))
+    if cfg.listen and cfg.mode != "client":  # a client only connects
         conf.insert_json5("listen/endpoints", json.dumps(cfg.listen))
     if cfg.connect:
         conf.insert_json5("connect/endpoints", json.dumps(cfg.connect))
@@ -139,9 +147,12 @@ class Subscription(Generic[M]):
         bus = self._bus
         self._counts["received"] += 1
         try:
-            msg = self._decode(sample.payload.to_bytes())
+            msg = self._decode(unframe(sample.payload.to_bytes()))
             if self._check is not None:
                 self._check(msg)
+        except CorruptFrame as e:
+            bus.reject("integrity", str(sample.key_expr), e)
+            return
         except (msgspec.DecodeError, msgspec.ValidationError) as e:
             bus.reject("decode", str(sample.key_expr), e)
             return
@@ -198,7 +209,13 @@ class Bus:
         self._subscriptions: list[Subscription] = []
         self._declared: list[Any] = []
         self._lock = threading.Lock()
-        self.session = zenoh.open(zenoh_config(config))
+        try:
+            self.session = zenoh.open(zenoh_config(config, service))
+        except zenoh.ZError as e:  # no router, wrong credentials, TLS refused
+            where = ", ".join(config.connect) or "no connect endpoint"
+            raise ConnectionError(
+                f"{service}: cannot open a zenoh {config.mode} session ({where}): {e}"
+            ) from None
 
     def __enter__(self) -> Bus:
         return self

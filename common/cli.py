@@ -109,9 +109,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         events_path=args.events,
         progress=not args.no_progress,
     )
-    if "robot" in summary["services"] and summary.get("recording"):
-        from services.robot.report import task_report
-
+    if "robot" in summary["services"]:
         robot = summary["services"]["robot"]["gauges"]
         summary["outcome"] = {
             "grasped": bool(robot.get("grasped")),
@@ -119,10 +117,11 @@ def cmd_up(args: argparse.Namespace) -> int:
             "held_s": robot.get("held_s", 0.0),
             "dropped": bool(robot.get("dropped")),
         }
-        summary.update(task_report(summary["recording"]))
-    if "prosthesis" in summary["services"] and summary.get("recording"):
+    if summary.get("recording"):  # on a multi-host run, the host with the recorder reports the rest
         from services.prosthesis.report import prosthesis_report
+        from services.robot.report import task_report
 
+        summary.update(task_report(summary["recording"]))
         summary.update(prosthesis_report(summary["recording"]))
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -296,6 +295,56 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_health(args: argparse.Namespace) -> int:
+    """Exit 0 when the network takes our credentials (and SERVICE answers its status): for
+    container healthchecks. It authenticates as SERVICE itself, or as `ctl` without one."""
+    from common import keys
+    from common.bus import Bus, BusConfig
+    from common.config import section
+
+    tree = tree_from(args)
+    with Bus(
+        section(tree, "bus", BusConfig), rig=str(tree.get("rig", "default")), service=args.service or "ctl"
+    ) as bus:
+        if not args.service:
+            print("connected")
+            return 0
+        answers = bus.ask(keys.ctl(args.service, "status"), timeout_s=args.timeout)
+    status = answers[0].get("status", "error") if answers else "no answer"
+    print(status)
+    return 0 if status in ("ok", "degraded") else 1
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from common.router import router_config, run_router
+
+    conf = router_config(args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl)
+    if args.duration:
+        stop_after(args.duration)
+    run_router(conf)
+    return 0
+
+
+def cmd_security_init(args: argparse.Namespace) -> int:
+    from common.security import init_credentials
+
+    users = args.users.split(",") if args.users else None
+    result = init_credentials(Path(args.out), args.names.split(","), users, days=args.days)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_security_acl(args: argparse.Namespace) -> int:
+    from common.security import router_json5
+
+    text = router_json5()
+    if args.write:
+        Path(args.write).write_text(text)
+    else:
+        print(text)
+    return 0
+
+
 def cmd_services(_args: argparse.Namespace) -> int:
     import services
 
@@ -410,6 +459,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--every", type=float, default=0.5, help="seconds between frames")
     p.set_defaults(func=cmd_render)
 
+    p = add("health", cmd_health, "exit 0 if the network accepts us and SERVICE answers (healthchecks)")
+    p.add_argument("service", nargs="?", help="a service to ask for its status (default: connect only)")
+    p.add_argument("--timeout", type=float, default=2.0)
+
+    p = sub.add_parser("router", help="run a zenoh router (TLS, authentication and ACL with --credentials)")
+    p.add_argument("--config", "-c", help="zenoh json5 file, e.g. deploy/zenoh/router.json5")
+    p.add_argument("--listen", "-l", action="append", default=[], help="endpoint, e.g. tls/0.0.0.0:7447")
+    p.add_argument("--credentials", help="folder from `myolink security init` (TLS keys, user dictionary)")
+    p.add_argument("--mtls", action="store_true", help="require client certificates too")
+    p.add_argument("--no-acl", action="store_true", help="authenticate but do not restrict (debugging only)")
+    p.add_argument("--duration", type=float, default=0.0)
+    p.add_argument("--log-level", default="INFO")
+    p.set_defaults(func=cmd_router)
+
+    sec = sub.add_parser("security", help="credentials and access control").add_subparsers(
+        dest="security_command", required=True
+    )
+    p = sec.add_parser("init", help="make a CA, the router's certificate and one password per service")
+    p.add_argument("--out", required=True, help="folder to create (keep it out of the repository)")
+    p.add_argument(
+        "--names", default="localhost,127.0.0.1", help="the router's DNS names / IPs, comma-separated"
+    )
+    p.add_argument("--users", help="comma-separated users (default: every role in common/security.py)")
+    p.add_argument("--days", type=int, default=365)
+    p.set_defaults(func=cmd_security_init)
+    p = sec.add_parser("acl", help="print (or --write) deploy/zenoh/router.json5 from the role table")
+    p.add_argument("--write", help="file to write")
+    p.set_defaults(func=cmd_security_acl)
+
     p = sub.add_parser("services", help="list the services")
     p.set_defaults(func=cmd_services)
     return parser
@@ -430,6 +508,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as e:
         print(f"myolink: {e}", file=sys.stderr)
         return 2
+    except ConnectionError as e:  # worth retrying: the supervisor restarts it
+        print(f"myolink: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

@@ -1,6 +1,7 @@
 """One config loader: a TOML file, then environment, then command-line overrides.
 
-A system file holds `rig`, `[bus]`, `[up]` and one section per service; `myolink run X` takes
+A system file holds `rig`, `[bus]`, `[up]` and one section per service, and may start from
+another (`include = "../embedded.toml"`: a host's file names only what differs); `myolink run X` takes
 `rig`, `bus` and section `[X]`. Overrides use dotted paths: `--set acquisition.block_size=5`,
 or `MYOLINK__ACQUISITION__BLOCK_SIZE=5` in the environment. Values are TOML (`[1, 2]`, `true`,
 `"text"`); anything that is not valid TOML is taken as a string.
@@ -52,21 +53,37 @@ def parse_override(item: str) -> tuple[str, Any]:
     return path.strip(), parse_value(text.strip())
 
 
+def merge(base: dict, top: Mapping) -> dict:
+    """`top` over `base`, section by section (a host file changes only what it names)."""
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def read_file(p: Path, _seen: tuple[Path, ...] = ()) -> dict:
+    """A TOML file; `include = "other.toml"` (relative to it) is read first and overlaid."""
+    if p.resolve() in _seen:
+        raise ConfigError(f"config include loop through {p}")
+    try:
+        tree = msgspec.toml.decode(p.read_bytes())
+    except FileNotFoundError:
+        raise ConfigError(f"config file {p} does not exist") from None
+    except msgspec.DecodeError as e:
+        raise ConfigError(f"config file {p} is not valid TOML: {e}") from None
+    include = tree.pop("include", None)
+    if include:
+        tree = merge(read_file(p.parent / include, (*_seen, p.resolve())), tree)
+    return tree
+
+
 def load_tree(
     path: str | Path | None,
     overrides: Sequence[str] = (),
     environ: Mapping[str, str] | None = None,
 ) -> dict:
     """The merged config tree as plain dicts (file < environment < overrides)."""
-    tree: dict = {}
-    if path:
-        p = Path(path)
-        try:
-            tree = msgspec.toml.decode(p.read_bytes())
-        except FileNotFoundError:
-            raise ConfigError(f"config file {p} does not exist") from None
-        except msgspec.DecodeError as e:
-            raise ConfigError(f"config file {p} is not valid TOML: {e}") from None
+    tree = read_file(Path(path)) if path else {}
     env = os.environ if environ is None else environ
     for name, text in sorted(env.items()):
         if name.startswith(ENV_PREFIX):

@@ -14,6 +14,7 @@ HAND_INTENT = "hand/intent"
 ROBOT_STATE = "robot/state"
 PROSTHESIS_STATE = "prosthesis/state"
 CUE = "protocol/cue"
+CLOCK_OFFSETS = "clock/offsets"
 
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 

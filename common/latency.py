@@ -18,7 +18,7 @@ from common.mcap_io import McapReader
 from common.messages import Header
 from common.stats import summary
 
-SKIP_PREFIXES = ("health/",)
+SKIP_PREFIXES = ("health/", keys.CLOCK_OFFSETS)
 
 
 class _HeaderOnly(msgspec.Struct):
@@ -33,7 +33,30 @@ class _HeaderOnly(msgspec.Struct):
 _decoder = msgspec.json.Decoder(_HeaderOnly)
 
 
+def clock_offsets(path: str | Path) -> tuple[dict[str, int], dict[str, int]]:
+    """The last recorded offset (service clock − recorder clock) and round trip per service."""
+    offsets: dict[str, int] = {}
+    rtts: dict[str, int] = {}
+    for m in McapReader(path).messages():
+        if m.key.endswith("/" + keys.CLOCK_OFFSETS):
+            msg = m.decode()
+            offsets.update(msg.offset_ns)
+            rtts.update(msg.rtt_ns)
+    return offsets, rtts
+
+
+def _clock_note(offsets: dict[str, int], rtts: dict[str, int]) -> str:
+    if not offsets:
+        return "CLOCK_MONOTONIC of one host (no clock offsets were recorded)"
+    worst = max(abs(v) for v in offsets.values()) / 1e3
+    spread = max(rtts.values()) / 2e3
+    return (f"each host's CLOCK_MONOTONIC mapped to the recorder's by NTP-style offsets over ctl/*/clock "
+            f"(largest |offset| {worst:.0f} µs, known to ± {spread:.0f} µs)")  # fmt: skip
+
+
 def analyse(path: str | Path) -> dict[str, Any]:
+    offsets, rtts = clock_offsets(path)
+    off = offsets.get  # service clock − recorder clock; 0 for one host
     reader = McapReader(path)
     e2e: dict[str, list[float]] = defaultdict(list)
     to_rec: dict[str, list[float]] = defaultdict(list)
@@ -50,20 +73,24 @@ def analyse(path: str | Path) -> dict[str, Any]:
         if not h.hops:
             continue
         recv = m.log_time_ns - reader.report.wall_minus_monotonic_ns
-        oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns)
+        # origins are in the source's clock (the first hop), the rest in each hop's own clock
+        oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns) - off(h.hops[0].service, 0)
         e2e[stream].append((recv - oldest) / 1e6)
-        to_rec[stream].append((recv - h.hops[-1].send_ns) / 1e6)
+        to_rec[stream].append((recv - h.hops[-1].send_ns + off(h.hops[-1].service, 0)) / 1e6)
         hop_names.setdefault(stream, [hop.service for hop in h.hops])
+        actuator = off(h.hops[-1].service, 0)
         if msg.applied_ns and h.origin:
-            applied["sEMG → prosthesis actuation"].append((msg.applied_ns - oldest) / 1e6)
+            applied["sEMG → prosthesis actuation"].append((msg.applied_ns - actuator - oldest) / 1e6)
         if msg.hand_applied_ns and h.origin:
-            applied["sEMG → finger actuation"].append((msg.hand_applied_ns - oldest) / 1e6)
+            applied["sEMG → finger actuation"].append((msg.hand_applied_ns - actuator - oldest) / 1e6)
         if msg.arm_applied_ns and msg.arm_command is not None and msg.arm_command.origin:
-            imu = min(o.stamp_ns for o in msg.arm_command.origin)
-            applied["IMU → arm joint actuation"].append((msg.arm_applied_ns - imu) / 1e6)
+            cmd = msg.arm_command
+            imu = min(o.stamp_ns for o in cmd.origin) - (off(cmd.hops[0].service, 0) if cmd.hops else 0)
+            applied["IMU → arm joint actuation"].append((msg.arm_applied_ns - actuator - imu) / 1e6)
         for i, hop in enumerate(h.hops):
             if i > 0:
-                transport[(stream, i)].append((hop.recv_ns - h.hops[i - 1].send_ns) / 1e6)
+                shift = off(hop.service, 0) - off(h.hops[i - 1].service, 0)
+                transport[(stream, i)].append((hop.recv_ns - h.hops[i - 1].send_ns - shift) / 1e6)
             if hop.send_ns >= 0:
                 processing[(stream, i)].append((hop.send_ns - hop.recv_ns) / 1e6)
     streams = {}
@@ -82,7 +109,8 @@ def analyse(path: str | Path) -> dict[str, Any]:
         }
     return {
         "file": str(path),
-        "clock": "CLOCK_MONOTONIC of one host (stamps from other hosts need the offset estimate)",
+        "clock": _clock_note(offsets, rtts),
+        "clock_offsets_us": {k: v / 1e3 for k, v in offsets.items()},
         "complete": reader.report.complete,
         "streams": streams,
         "actuation_ms": {k: summary(v) for k, v in applied.items()},

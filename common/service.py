@@ -79,6 +79,7 @@ class Runner:
         bus = service.bus
         self._health = bus.publisher(keys.health(service.name))
         bus.serve(keys.ctl(service.name, "status"), lambda _req: msgspec.to_builtins(self.health()))
+        bus.serve(keys.ctl(service.name, "clock"), lambda _req: {"mono_ns": now_ns()})  # common/clocksync.py
 
     def health(self, status: str | None = None) -> Health:
         svc = self.service

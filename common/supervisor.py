@@ -40,6 +40,9 @@ class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
         default_factory=lambda: ["recorder", "loadgen"]
     )  # start order; stopped in reverse
     hub: str = "tcp/127.0.0.1:0"  # port 0: pick a free one
+    # "hub": children are peers meshed through the supervisor's loopback hub (one machine);
+    # "configured": children and supervisor use [bus] as given (client of a router, other hosts)
+    topology: Literal["hub", "configured"] = "hub"
     run_dir: str = "runs/{time}"
     restart: Literal["never", "on-failure", "always"] = "on-failure"
     max_restarts: int = 5
@@ -99,12 +102,11 @@ class Supervisor:
         self.hub = hub
         # files of this run go into its folder (the user's own --set still wins: it comes later)
         run_files = [f'arm_tracker.calibration_file="{self.run_dir / "arm_calibration.json"}"']
+        meshing = ['bus.mode="peer"', 'bus.listen=["tcp/127.0.0.1:0"]', f'bus.connect=["{hub}"]']
         child_overrides = [
             *run_files,
             *overrides,
-            'bus.mode="peer"',
-            'bus.listen=["tcp/127.0.0.1:0"]',
-            f'bus.connect=["{hub}"]',
+            *(meshing if self.up.topology == "hub" else []),
             f'rig="{self.rig}"',
         ]
         if self.up.record:
@@ -217,7 +219,9 @@ class Supervisor:
 
     # -- life cycle -------------------------------------------------------------------------------
     def __enter__(self) -> Supervisor:
-        cfg = msgspec.structs.replace(self.bus_config, mode="peer", listen=[self.hub], connect=[])
+        cfg = self.bus_config
+        if self.up.topology == "hub":
+            cfg = msgspec.structs.replace(cfg, mode="peer", listen=[self.hub], connect=[])
         self.bus = Bus(cfg, rig=self.rig, service="supervisor")
         try:
             self.bus.watch_alive(self._on_alive)

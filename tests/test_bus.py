@@ -12,7 +12,7 @@ import zenoh
 
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
-from common.messages import EmgBlock, Header, Health, NDArray, Probe
+from common.messages import EmgBlock, Header, Health, NDArray, Probe, encode, frame
 from common.supervisor import free_loopback_port
 from tests.procs import wait_until
 
@@ -67,23 +67,15 @@ def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handl
     nan_block = np.ones((4, 8), np.float32)
     nan_block[1, 1] = np.nan
     bad_schema = [
-        msgspec.msgpack.encode(Health(service="x", status="ok")),  # valid message, wrong type for the key
-        msgspec.msgpack.encode({"type": "EmgBlock", "rate_hz": "fast"}),  # right tag, wrong field types
-        msgspec.msgpack.encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(nan_block))),
-        msgspec.msgpack.encode(
-            EmgBlock(rate_hz=-1.0, samples=NDArray.from_numpy(np.ones((4, 8), np.float32)))
-        ),
-        msgspec.msgpack.encode(
-            EmgBlock(
-                header=Header(stamp_ns=now_ns() + 10**10),
-                rate_hz=1000.0,
-                samples=NDArray.from_numpy(np.ones((4, 8), np.float32)),
-            )
-        ),
-        msgspec.msgpack.encode(
-            EmgBlock(rate_hz=1e3, samples=NDArray(data=b"123", dtype="<f4", shape=[4, 8]))
-        ),
-    ]
+        frame(msgspec.msgpack.encode(Health(service="x", status="ok"))),  # valid message, wrong type for the key
+        frame(msgspec.msgpack.encode({"type": "EmgBlock", "rate_hz": "fast"})),  # right tag, wrong field types
+        frame(msgspec.msgpack.encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(nan_block)))),
+        frame(msgspec.msgpack.encode(EmgBlock(rate_hz=-1.0, samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))),
+        frame(msgspec.msgpack.encode(EmgBlock(header=Header(stamp_ns=now_ns() + 10**10), rate_hz=1000.0,
+                                              samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))),
+        frame(msgspec.msgpack.encode(EmgBlock(rate_hz=1e3, samples=NDArray(data=b"123", dtype="<f4", shape=[4, 8])))),
+        encode(EmgBlock(rate_hz=1e3, samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))[:-1] + b"\x00",  # bad CRC
+    ]  # fmt: skip
     for payload in bad_schema:
         raw.put(payload)
     total_bad = n_random + len(bad_schema)

@@ -18,13 +18,16 @@ from common.messages import (
     any_decoder,
     encode,
     json_schema,
+    unframe,
 )
 
 
 @given(st.integers(1, 60), st.integers(1, 16), st.sampled_from(["<f4", "<f8", "<i2"]))
 def test_ndarray_round_trip_is_bit_identical(n, c, dtype):
     a = (np.random.default_rng(n * c).standard_normal((n, c)) * 100).astype(dtype)
-    back = any_decoder.decode(encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(a)))).array()
+    back = any_decoder.decode(
+        unframe(encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(a))))
+    ).array()
     assert back.dtype == a.dtype and back.tobytes() == a.tobytes()
 
 

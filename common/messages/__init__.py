@@ -6,6 +6,7 @@ still declares the one type it carries, and the bus rejects anything else.
 
 from __future__ import annotations
 
+import zlib
 from typing import Union
 
 import msgspec
@@ -17,7 +18,7 @@ from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue
 from common.messages.robot import RobotState
 from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
-from common.messages.system import Health, Probe
+from common.messages.system import ClockOffsets, Health, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
 ALL_TYPES: tuple[type[Message], ...] = (
@@ -32,6 +33,7 @@ ALL_TYPES: tuple[type[Message], ...] = (
     CalibrationCue,
     RobotState,
     ProsthesisState,
+    ClockOffsets,
 )
 AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
 TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
@@ -40,8 +42,25 @@ _encoder = msgspec.msgpack.Encoder()
 any_decoder = msgspec.msgpack.Decoder(AnyMessage)
 
 
+class CorruptFrame(ValueError):
+    """A payload whose CRC does not match: damaged on the way, never decoded."""
+
+
+def frame(body: bytes) -> bytes:
+    """msgpack body + CRC-32 (4 bytes, little endian): a flipped byte is caught, not decoded into
+    a plausible but wrong command (TCP's checksum does not cover what happens above it)."""
+    return body + zlib.crc32(body).to_bytes(4, "little")
+
+
+def unframe(payload: bytes) -> bytes:
+    body = payload[:-4]
+    if len(payload) < 5 or zlib.crc32(body) != int.from_bytes(payload[-4:], "little"):
+        raise CorruptFrame(f"CRC mismatch on a {len(payload)}-byte payload")
+    return body
+
+
 def encode(msg: Message) -> bytes:
-    return _encoder.encode(msg)
+    return frame(_encoder.encode(msg))
 
 
 def json_schema(msg_type: type[Message]) -> dict:
@@ -68,6 +87,8 @@ __all__ = [
     "ArmTruth",
     "BadMessage",
     "CalibrationCue",
+    "ClockOffsets",
+    "CorruptFrame",
     "EmgBlock",
     "HandIntent",
     "HandTruth",
@@ -84,5 +105,7 @@ __all__ = [
     "RobotState",
     "any_decoder",
     "encode",
+    "frame",
     "json_schema",
+    "unframe",
 ]

@@ -21,3 +21,12 @@ class Probe(Message):
     """Payload of the transport benchmark and of synthetic load tests."""
 
     payload: NDArray
+
+
+class ClockOffsets(Message):
+    """NTP-style clock offsets of services as seen by `reference` (the recorder): a service's
+    CLOCK_MONOTONIC minus the reference's, from the round trip with the smallest delay."""
+
+    reference: str
+    offset_ns: dict[str, int] = {}
+    rtt_ns: dict[str, int] = {}  # the offset is known to within ± rtt / 2

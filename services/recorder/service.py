@@ -7,14 +7,17 @@ dropped (the queue is unbounded and publishers of recorded streams block on cong
 from __future__ import annotations
 
 import collections
+import threading
 import time
 
 import msgspec
 import zenoh
 
+from common import keys
 from common.clock import now_ns
+from common.clocksync import measure
 from common.mcap_io import McapWriter
-from common.messages import any_decoder
+from common.messages import ClockOffsets, CorruptFrame, any_decoder, unframe
 from common.service import Service
 from services.recorder.config import RecorderConfig
 
@@ -31,6 +34,27 @@ class RecorderService(Service[RecorderConfig]):
         self.log.info("recording %s into %s", self.config.key_expr, path)
         self._queue: collections.deque[tuple[str, bytes, int]] = collections.deque()
         self.bus.subscribe_raw(self.config.key_expr, self._on_sample)
+        self._alive: set[str] = set()
+        self._stop_clock = threading.Event()
+        if self.config.clock_period_s > 0:
+            self.bus.watch_alive(lambda svc, up, _t: self._alive.add(svc) if up else self._alive.discard(svc))
+            self._offsets = self.bus.publisher(keys.CLOCK_OFFSETS)
+            self._clock_thread = threading.Thread(target=self._measure_clocks, name="clocksync", daemon=True)
+            self._clock_thread.start()
+
+    def _measure_clocks(self) -> None:
+        """Every clock_period_s: each live service's offset, recorded on clock/offsets (it comes
+        back through our own subscription, so it lands in the file like any message)."""
+        while not self._stop_clock.wait(min(2.0, self.config.clock_period_s)):
+            msg = ClockOffsets(reference=self.name)
+            for service in sorted(self._alive - {self.name}):
+                found = measure(self.bus, service, rounds=5, timeout_s=0.5)
+                if found is not None:
+                    msg.offset_ns[service], msg.rtt_ns[service] = found.offset_ns, found.rtt_ns
+            if msg.offset_ns:
+                self._offsets.put(msg)
+            if self._stop_clock.wait(max(self.config.clock_period_s - 2.0, 0.0)):
+                return
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         self._queue.append((str(sample.key_expr), sample.payload.to_bytes(), now_ns()))
@@ -41,7 +65,10 @@ class RecorderService(Service[RecorderConfig]):
             key, payload, recv_ns = self._queue.popleft()
             counters.add("received")
             try:
-                msg = any_decoder.decode(payload)
+                msg = any_decoder.decode(unframe(payload))
+            except CorruptFrame as e:
+                self.bus.reject("integrity", key, e)
+                continue
             except (msgspec.DecodeError, msgspec.ValidationError) as e:
                 self.bus.reject("decode", key, e)
                 continue
@@ -57,6 +84,7 @@ class RecorderService(Service[RecorderConfig]):
         return {"queue_depth": float(len(self._queue))}
 
     def stop(self) -> None:
+        self._stop_clock.set()
         self._write_pending()
         self.writer.close()
         self.log.info("wrote %d messages to %s", self.writer.count, self.writer.path)

@@ -15,6 +15,7 @@ from common import keys
 from common.clock import now_ns
 from common.latency import analyse
 from common.mcap_io import McapReader, verify
+from common.messages import frame
 from tests.procs import alive_set, stop, wait_until
 
 pytestmark = pytest.mark.integration
@@ -80,11 +81,12 @@ def test_recorder_counts_10000_garbage_payloads_and_keeps_recording(hub, tmp_pat
     for _ in range(10_000):
         raw.put(rng.randbytes(rng.randint(0, 200)))
     for bad in ({"type": "EmgBlock"}, {"type": "NoSuchMessage"}, [1, 2, 3]):
-        raw.put(msgspec.msgpack.encode(bad))
+        raw.put(frame(msgspec.msgpack.encode(bad)))
 
     def rejected() -> int:
         answers = hub.bus.ask(keys.ctl("recorder", "status"), timeout_s=2)
-        return answers[0]["counters"].get("rejected.decode", 0) if answers else -1
+        counters = answers[0]["counters"] if answers else {}
+        return sum(v for k, v in counters.items() if k.startswith("rejected.")) if answers else -1
 
     wait_until(lambda: rejected() == 10_003, 30, "all 10 003 bad payloads counted")
     assert rec.poll() is None, "the recorder is still running"
@@ -130,7 +132,12 @@ def test_latency_report_has_per_hop_figures(hub, tmp_path):
     rec = hub.spawn("recorder", f'recorder.out="{out}"')
     wait_until(lambda: "recorder" in alive, 20, "recorder alive")
     gen = hub.spawn("loadgen", "loadgen.rate_hz=1000")
-    time.sleep(3)
+
+    def recorded() -> int:
+        answers = hub.bus.ask(keys.ctl("recorder", "status"), timeout_s=2)
+        return answers[0]["counters"].get("written", 0) if answers else 0
+
+    wait_until(lambda: recorded() > 2500, 30, "2500 messages recorded")  # on a loaded machine, not a fixed sleep
     stop(gen)
     time.sleep(0.3)
     stop(rec)

@@ -1,0 +1,59 @@
+"""`myolink router`: a zenoh router from the eclipse-zenoh package (no separate binary ships).
+
+Starts from a zenoh json5 file (deploy/zenoh/router.json5 is the secure default: TLS endpoint,
+user/password authentication, the ACL of common/security.py), then applies what the command
+line says: listen endpoints, the credentials folder, mTLS. Multicast scouting stays off; the
+admin space is on (read-only), so `myolink ctl`-style queries on `@/**` can inspect it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import threading
+from pathlib import Path
+
+import zenoh
+
+from common.errors import UserError
+from common.security import acl_config, router_settings
+
+log = logging.getLogger("myolink.router")
+
+
+def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = False,
+                  acl: bool = True) -> zenoh.Config:  # fmt: skip
+    if config_file and not Path(config_file).exists():
+        raise UserError(f"router config {config_file} not found")
+    conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
+    conf.insert_json5("mode", '"router"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5(
+        "adminspace", json.dumps({"enabled": True, "permissions": {"read": True, "write": False}})
+    )
+    if listen:
+        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    if credentials:
+        for path, value in router_settings(Path(credentials), mtls).items():
+            conf.insert_json5(path, json.dumps(value))
+        if acl and not json.loads(conf.get_json("access_control")).get("enabled"):
+            conf.insert_json5("access_control", json.dumps(acl_config()))
+    elif any(e.startswith(("tls/", "quic/")) for e in json.loads(conf.get_json("listen/endpoints")) or []):
+        raise UserError("a TLS endpoint needs --credentials DIR (myolink security init makes one)")
+    return conf
+
+
+def run_router(conf: zenoh.Config, stop: threading.Event | None = None) -> None:
+    stop = stop or threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        session = zenoh.open(conf)
+    except zenoh.ZError as e:
+        raise UserError(f"router cannot start: {e}") from None
+    try:
+        log.info("router %s listening on %s", session.zid(), json.loads(conf.get_json("listen/endpoints")))
+        stop.wait()
+    finally:
+        session.close()

@@ -1,0 +1,189 @@
+"""Who may do what on a networked deployment (DESIGN §6), and the credentials that prove it.
+
+One table, ROLES, says per zenoh username (a service's name) which streams it may publish and
+subscribe to and which control endpoints it answers or asks. `acl_config()` turns it into the
+router's zenoh access-control block (default deny, so an authenticated user outside the table
+can do nothing), `deploy/zenoh/router.json5` holds that block (a test keeps the two equal), and
+`init_credentials()` makes a test CA, the router's certificate and one random password per user
+with openssl, so no key is ever committed.
+
+Threat model: the network between hosts is not trusted (TLS), anyone can reach the router's port
+(user/password authentication), and a compromised or misconfigured service must not be able to
+drive an actuator it does not own (ACL). Out of scope: a compromised router, denial of service.
+"""
+
+from __future__ import annotations
+
+import secrets
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from common import keys
+from common.errors import UserError
+
+ANY_RIG = "myolink/*"
+
+
+@dataclass(frozen=True)
+class Role:
+    publish: tuple[str, ...] = ()
+    subscribe: tuple[str, ...] = ()
+    answers_ctl: bool = True  # serves ctl/<own name>/**
+    asks_ctl: bool = False  # may query any ctl/** endpoint (operators, the supervisor)
+    system: bool = True  # health and liveliness of its own
+    extra: dict = field(default_factory=dict)
+
+
+ROLES: dict[str, Role] = {
+    "acquisition": Role(publish=("sensors/**", "truth/**", keys.CUE)),
+    "arm_tracker": Role(publish=(keys.JOINT_TARGET,), subscribe=(f"{keys.IMU_PREFIX}/*", keys.CUE)),
+    "hand_tracker": Role(publish=(keys.HAND_INTENT,), subscribe=(keys.EMG,)),
+    "robot": Role(publish=(keys.ROBOT_STATE,), subscribe=(keys.JOINT_TARGET, keys.HAND_INTENT)),
+    "prosthesis": Role(publish=(keys.PROSTHESIS_STATE,), subscribe=(keys.HAND_INTENT,)),
+    "recorder": Role(publish=(keys.CLOCK_OFFSETS,), subscribe=("**",), asks_ctl=True),  # asks ctl/*/clock
+    "supervisor": Role(subscribe=(keys.HEALTH_ALL,), asks_ctl=True, answers_ctl=False),
+    "ctl": Role(asks_ctl=True, answers_ctl=False),  # `myolink ctl`: the experimenter
+}
+
+
+def _k(stream: str) -> str:
+    # a declaration wider than the rule's key does not match it, so "everything" is spelt as such
+    return f"{keys.ROOT}/**" if stream == "**" else f"{ANY_RIG}/{stream}"
+
+
+def _rules_for(user: str, role: Role) -> list[dict]:
+    rules: list[dict] = []
+
+    def rule(what: str, flows: list[str], messages: list[str], streams: list[str]) -> None:
+        if streams:
+            rules.append({"id": f"{user}:{what}", "permission": "allow", "flows": flows,
+                          "messages": messages, "key_exprs": [_k(s) for s in streams]})  # fmt: skip
+
+    rule("publish", ["ingress"], ["put"], list(role.publish))
+    if role.publish or role.system:
+        # a client publisher sends only where it knows of a subscriber, so it must see the
+        # declarations, the recorder's `myolink/**` included (a rule never matches a wider key)
+        rule("see_subscribers", ["egress"], ["declare_subscriber"], ["**"])
+    rule("subscribe", ["ingress"], ["declare_subscriber"], list(role.subscribe))
+    rule("receive", ["egress"], ["put"], list(role.subscribe))
+    if role.system:
+        rule("health", ["ingress"], ["put"], [keys.health(user)])
+        rule("alive", ["ingress", "egress"], ["liveliness_token", "declare_liveliness_subscriber",
+             "liveliness_query", "reply"], ["alive/**"])  # fmt: skip
+    if role.answers_ctl:
+        rule("serve_ctl", ["ingress"], ["declare_queryable", "reply"], [f"ctl/{user}/**"])
+        rule("get_ctl_queries", ["egress"], ["query"], [f"ctl/{user}/**"])
+        # its own status, so a container's healthcheck can ask with the service's credentials
+        rule("ask_own_ctl", ["ingress"], ["query"], [f"ctl/{user}/**"])
+        rule("get_own_ctl_replies", ["egress"], ["reply"], [f"ctl/{user}/**"])
+    if role.asks_ctl:
+        rule("ask_ctl", ["ingress"], ["query"], ["ctl/**"])
+        rule("get_ctl_replies", ["egress"], ["reply"], ["ctl/**"])
+    return rules
+
+
+def acl_config(roles: dict[str, Role] | None = None) -> dict:
+    """The zenoh `access_control` block: default deny, one subject and one policy per user."""
+    roles = ROLES if roles is None else roles
+    rules, subjects, policies = [], [], []
+    for user, role in roles.items():
+        mine = _rules_for(user, role)
+        rules += mine
+        subjects.append({"id": user, "usernames": [user]})
+        policies.append({"id": user, "rules": [r["id"] for r in mine], "subjects": [user]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}  # fmt: skip
+
+
+# -- credentials ----------------------------------------------------------------------------------
+CA_FILE = "ca.pem"
+ROUTER_CERT = "router.pem"
+ROUTER_KEY = "router.key"
+USERS_FILE = "users.txt"  # the router's user:password dictionary
+
+
+def password_file(credentials: Path, user: str) -> Path:
+    return credentials / "users" / f"{user}.password"
+
+
+def _openssl(*args: str) -> None:
+    try:
+        subprocess.run(["openssl", *args], check=True, capture_output=True)
+    except FileNotFoundError:
+        raise UserError("openssl is needed to make certificates (apt-get install openssl)") from None
+    except subprocess.CalledProcessError as e:
+        raise UserError(f"openssl {args[0]} failed: {e.stderr.decode(errors='replace').strip()}") from None
+
+
+def init_credentials(out: Path, names: list[str], users: list[str] | None = None, days: int = 365) -> dict:
+    """A private CA, the router's certificate for `names` (DNS names or IPs), one password per user."""
+    out.mkdir(parents=True, exist_ok=True)
+    ca_key, ca = out / "ca.key", out / CA_FILE
+    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca),
+             "-days", str(days), "-subj", "/CN=myolink-ca")  # fmt: skip
+    san = ",".join(f"IP:{n}" if n.replace(".", "").isdigit() or ":" in n else f"DNS:{n}" for n in names)
+    ext = out / "router.ext"
+    ext.write_text(
+        f"subjectAltName={san}\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth,clientAuth\n"
+    )
+    csr = out / "router.csr"
+    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(out / ROUTER_KEY), "-out", str(csr),
+             "-subj", "/CN=myolink-router")  # fmt: skip
+    _openssl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial",
+             "-out", str(out / ROUTER_CERT), "-days", str(days), "-extfile", str(ext))  # fmt: skip
+    csr.unlink()
+    lines = []
+    for user in users or list(ROLES):
+        pw = secrets.token_urlsafe(18)
+        p = password_file(out, user)
+        p.parent.mkdir(exist_ok=True)
+        p.write_text(pw + "\n")
+        p.chmod(0o600)
+        lines.append(f"{user}:{pw}")
+    (out / USERS_FILE).write_text("\n".join(lines) + "\n")
+    for secret in (ca_key, out / ROUTER_KEY, out / USERS_FILE):
+        secret.chmod(0o600)
+    return {"dir": str(out), "router_names": names, "users": users or list(ROLES)}
+
+
+def client_settings(credentials: Path, user: str) -> dict[str, object]:
+    """zenoh config paths → values for a service that authenticates as `user` (TLS if a CA is there)."""
+    pw = password_file(credentials, user)
+    if not pw.exists():
+        raise UserError(f"no password for user {user!r} in {credentials} (myolink security init makes them)")
+    out: dict[str, object] = {"transport/auth/usrpwd/user": user,
+                              "transport/auth/usrpwd/password": pw.read_text().strip()}  # fmt: skip
+    if (credentials / CA_FILE).exists():
+        out["transport/link/tls/root_ca_certificate"] = str(credentials / CA_FILE)
+    return out
+
+
+def router_settings(credentials: Path, mtls: bool = False) -> dict[str, object]:
+    """zenoh config paths → values for the router: TLS endpoint keys, the user dictionary, the ACL."""
+    for f in (CA_FILE, ROUTER_CERT, ROUTER_KEY, USERS_FILE):
+        if not (credentials / f).exists():
+            raise UserError(f"{credentials / f} is missing (myolink security init makes it)")
+    return {
+        "transport/link/tls/root_ca_certificate": str(credentials / CA_FILE),
+        "transport/link/tls/listen_certificate": str(credentials / ROUTER_CERT),
+        "transport/link/tls/listen_private_key": str(credentials / ROUTER_KEY),
+        "transport/link/tls/enable_mtls": mtls,
+        "transport/auth/usrpwd/dictionary_file": str(credentials / USERS_FILE),
+    }
+
+
+def router_json5() -> str:
+    """deploy/zenoh/router.json5: the secure router; credentials' paths come from --credentials."""
+    import json
+
+    body = {
+        "mode": "router",
+        "listen": {"endpoints": ["tls/0.0.0.0:7447"]},
+        "scouting": {"multicast": {"enabled": False}},
+        "adminspace": {"enabled": True, "permissions": {"read": True, "write": False}},
+        "access_control": acl_config(),
+    }
+    header = ("// Generated by `myolink security acl --write deploy/zenoh/router.json5` from common/security.py.\n"
+              "// Run: myolink router --config deploy/zenoh/router.json5 --credentials DIR\n")  # fmt: skip
+    return header + json.dumps(body, indent=2) + "\n"

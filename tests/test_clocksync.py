@@ -1,0 +1,49 @@
+"""Clock offsets: measured over a real queryable, and applied by the latency report."""
+
+from __future__ import annotations
+
+import msgspec
+
+from common import keys
+from common.clocksync import measure
+from common.latency import analyse
+from common.mcap_io import McapWriter
+from common.messages import ClockOffsets, HandIntent, Header, Hop, Origin
+from tests.procs import alive_set, stop, wait_until
+
+
+def test_offset_between_processes_of_one_host_is_zero_within_its_bound(hub, tmp_path):
+    alive = alive_set(hub)
+    proc = hub.spawn("loadgen", log=tmp_path / "loadgen.log")
+    wait_until(lambda: "loadgen" in alive, 20, "loadgen alive")
+    found = measure(hub.bus, "loadgen", rounds=8)
+    assert found is not None and 0 < found.rtt_ns < 50_000_000
+    assert abs(found.offset_ns) <= found.rtt_ns / 2  # one CLOCK_MONOTONIC: the true offset is 0
+    assert measure(hub.bus, "nobody", rounds=2, timeout_s=0.2) is None
+    assert stop(proc) == 0
+
+
+def test_latency_report_maps_each_hosts_stamps_to_the_recorders_clock(tmp_path):
+    """acquisition's clock runs 5 ms behind the recorder's, hand_tracker's 20 ms ahead."""
+    ms = 1_000_000
+    off = {"acquisition": -5 * ms, "hand_tracker": 20 * ms}
+    w = McapWriter(tmp_path / "r.mcap")
+    offsets = ClockOffsets(reference="recorder", offset_ns=off, rtt_ns={k: ms for k in off})
+    w.write(keys.key("r", keys.CLOCK_OFFSETS), "ClockOffsets", msgspec.json.encode(offsets), 1, 1, 0)
+    for i in range(20):
+        t = (100 + i * 10) * ms  # recorder clock: measured at t, 2 ms to the tracker, 1 ms inside, 3 ms on
+        h = Header(seq=i, stamp_ns=t + off["acquisition"],
+                   origin=[Origin(keys.EMG, i, t + off["acquisition"])],
+                   hops=[Hop("acquisition", t + off["acquisition"], t + off["acquisition"]),
+                         Hop("hand_tracker", t + 2 * ms + off["hand_tracker"], t + 3 * ms + off["hand_tracker"])])  # fmt: skip
+        msg = HandIntent(header=h, gesture="power", force_n=1.0)
+        w.write(
+            keys.key("r", keys.HAND_INTENT), "HandIntent", msgspec.json.encode(msg), t + 6 * ms, h.stamp_ns, i
+        )
+    w.close()
+    result = analyse(tmp_path / "r.mcap")
+    stream = result["streams"][keys.HAND_INTENT]
+    assert abs(stream["end_to_end_ms"]["p50"] - 6.0) < 1e-6
+    assert abs(stream["hops"][1]["transport_ms"]["p50"] - 2.0) < 1e-6
+    assert abs(stream["to_recorder_ms"]["p50"] - 3.0) < 1e-6
+    assert "NTP-style" in result["clock"]
