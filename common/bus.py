@@ -13,6 +13,7 @@ import json
 import logging
 import threading
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Generic, Literal, TypeVar
@@ -22,6 +23,7 @@ import zenoh
 
 from common import keys
 from common.clock import now_ns
+from common.faults import FaultInjector, FaultSpec
 from common.health import BurstLog, Counters
 from common.messages import OPEN_HOP, BadMessage, CorruptFrame, Hop, Message, Origin, encode, unframe
 
@@ -43,6 +45,8 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     zenoh_config_file: str = ""  # a zenoh json5 file applied first (TLS, auth, ACL)
     zenoh_overrides: dict[str, Any] = {}  # zenoh config path -> value, applied last
     credentials_dir: str = ""  # from `myolink security init`: authenticate (and TLS if ca.pem is there)
+    faults: list[FaultSpec] = []  # injected on this process's publishers (common/faults.py)
+    fault_seed: int = 0
     user: str = ""  # zenoh username; default: the service's name (the ACL's roles are by name)
 
 
@@ -95,8 +99,7 @@ class Publisher(Generic[M]):
             hops.append(Hop(self._service, h.stamp_ns, send))
             if not h.origin:
                 h.origin = [Origin(self.stream, seq, h.stamp_ns)]
-        self._z.put(encode(msg))
-        self._counts["published"] += 1
+        self.put_encoded(encode(msg))
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Block until some subscriber matches this key (or timeout); True if one does.
@@ -110,8 +113,13 @@ class Publisher(Generic[M]):
         return True
 
     def put_encoded(self, payload: bytes) -> None:
-        """Send an already-encoded message unchanged (replay, benchmarks)."""
-        self._z.put(payload)
+        """Send an encoded message (replay, benchmarks, and put): through the injected faults, if any."""
+        faults = self._bus.faults
+        link = faults.link(self.stream) if faults.active else None
+        if link is None:
+            self._z.put(payload)
+        else:
+            link.send(payload, self._z.put)
         self._counts["published"] += 1
 
 
@@ -209,6 +217,8 @@ class Bus:
         self._subscriptions: list[Subscription] = []
         self._declared: list[Any] = []
         self._lock = threading.Lock()
+        seed = config.fault_seed * 1_000_003 + zlib.crc32(service.encode())  # per service, reproducible
+        self.faults = FaultInjector(config.faults, self.counters, seed=seed)
         try:
             self.session = zenoh.open(zenoh_config(config, service))
         except zenoh.ZError as e:  # no router, wrong credentials, TLS refused
@@ -227,6 +237,7 @@ class Bus:
         with self._lock:
             if self.session.is_closed():
                 return
+            self.faults.close()
             try:
                 for entity in reversed(self._declared):
                     with contextlib.suppress(zenoh.ZError):

@@ -82,6 +82,32 @@ def cmd_record(args: argparse.Namespace) -> int:
     return cmd_run(args)
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    from common.study import run_study
+
+    extra = [x for o in args.set for x in ("--set", o)] + [x for f in args.fault for x in ("--fault", f)]
+    if args.config:
+        extra += ["--config", args.config]
+    if args.services:
+        extra += ["--services", args.services]
+    result = run_study(args.sweep, args.duration, Path(args.out), extra, progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print((Path(args.out) / "study.md").read_text())
+        print(f"plots: {', '.join(result['plots'])}")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    if args.port is not None:
+        args.set = [*args.set, f"view.port={args.port}"]
+    if args.host:
+        args.set = [*args.set, f'view.host="{args.host}"']
+    args.service = "view"
+    return cmd_run(args)
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     args.set = [*args.set, f"replay.file={json.dumps(args.file)}", f"replay.speed={args.speed}"]
     if args.loop:
@@ -100,14 +126,31 @@ def cmd_up(args: argparse.Namespace) -> int:
     overrides = overrides_from(args)
     if args.services:
         overrides.append("up.services=" + json.dumps(args.services.split(",")))
+    scenario = None
+    faults = []
+    if args.scenario:
+        from common.fault_scenario import load
+
+        scenario = load(args.scenario)
+        faults += scenario.faults
+    if args.fault:
+        from common.faults import parse_fault
+
+        try:
+            faults += [parse_fault(f) for f in args.fault]
+        except ValueError as e:
+            raise UserError(str(e)) from None
+    if faults:
+        overrides.append(f"bus.faults={faults_toml(faults)}")
     tree = load_tree(config, overrides)
     summary = run_up(
         tree,
         config,
         overrides,
-        duration_s=args.duration,
+        duration_s=args.duration or (scenario.duration_s if scenario else 0.0),
         events_path=args.events,
         progress=not args.no_progress,
+        process_faults=scenario.process if scenario else [],
     )
     if "robot" in summary["services"]:
         robot = summary["services"]["robot"]["gauges"]
@@ -123,12 +166,28 @@ def cmd_up(args: argparse.Namespace) -> int:
 
         summary.update(task_report(summary["recording"]))
         summary.update(prosthesis_report(summary["recording"]))
+    if scenario is not None:
+        from common.fault_scenario import check
+
+        summary["scenario"] = {"file": args.scenario, "description": scenario.description}
+        summary["expectations"] = check(scenario.expect, summary)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print_up_summary(summary)
+    if scenario is not None:  # a fault run is judged by its expectations (its kills are intended)
+        return 0 if all(e["ok"] for e in summary["expectations"].values()) else 1
     failed = [n for n, s in summary["services"].items() if any(rc not in (0, -15) for rc in s["exit_codes"])]
     return 1 if failed else 0
+
+
+def faults_toml(faults: list) -> str:
+    """FaultSpecs as a TOML inline array, for a --set override that every child receives."""
+    import msgspec
+
+    tables = ["{" + ", ".join(f"{k} = {json.dumps(v)}" for k, v in msgspec.to_builtins(f).items()) + "}"
+              for f in faults]  # fmt: skip
+    return "[" + ", ".join(tables) + "]"
 
 
 def print_up_summary(summary: dict) -> None:
@@ -162,6 +221,8 @@ def print_up_summary(summary: dict) -> None:
         )
     if summary.get("recording"):
         print(f"  recording: {summary['recording']}  (myolink latency {summary['recording']})")
+    for name, e in summary.get("expectations", {}).items():
+        print(f"  {'ok  ' if e['ok'] else 'FAIL'} {name}: expected {e['expected']}, got {e['actual']}")
 
 
 def cmd_mcap_verify(args: argparse.Namespace) -> int:
@@ -376,6 +437,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--events", default="", help="append supervisor events to this JSONL file as they happen")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="STREAM:KEY=V,...",
+        help="inject a bus fault, e.g. hand/intent:delay_ms=50,jitter_ms=20 (common/faults.py)",
+    )
+    p.add_argument(
+        "--scenario", help="fault scenario file (deploy/faults/*.toml): faults, process faults, expectations"
+    )
 
     p = add("record", cmd_record, "record every myolink/** message into an MCAP file")
     p.add_argument("--out", "-o", help="output file ({time} and {rig} are filled in)")
@@ -411,6 +482,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)
+
+    p = add(
+        "view", cmd_view, "live view: stream every key to Foxglove over a WebSocket (ws://127.0.0.1:8765)"
+    )
+    p.add_argument("--port", type=int, help="WebSocket port (default 8765)")
+    p.add_argument("--host", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--duration", type=float, default=0.0)
 
     p = add("ctl", cmd_ctl, "ask a service's control endpoint: myolink ctl SERVICE VERB [JSON]")
     p.add_argument("service")

@@ -115,6 +115,7 @@ def analyse(path: str | Path) -> dict[str, Any]:
         "streams": streams,
         "actuation_ms": {k: summary(v) for k, v in applied.items()},
         "_samples": {s: e2e[s] for s in streams},
+        "_actuation_samples": dict(applied),
     }
 
 

@@ -19,6 +19,7 @@ from common import keys
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
 from common.config import section
+from common.faults import FaultSpec
 from common.messages import Health
 from common.rate import RateLoop
 
@@ -80,6 +81,15 @@ class Runner:
         self._health = bus.publisher(keys.health(service.name))
         bus.serve(keys.ctl(service.name, "status"), lambda _req: msgspec.to_builtins(self.health()))
         bus.serve(keys.ctl(service.name, "clock"), lambda _req: {"mono_ns": now_ns()})  # common/clocksync.py
+        bus.serve(keys.ctl(service.name, "faults"), self._ctl_faults)
+
+    def _ctl_faults(self, request: dict) -> dict:
+        """{"faults": [FaultSpec, ...]} replaces this process's injected faults ([] clears them)."""
+        faults = self.service.bus.faults
+        if "faults" in request:
+            faults.set(msgspec.convert(request["faults"], list[FaultSpec]))
+            self.service.log.warning("injected faults now: %s", request["faults"])
+        return {"faults": msgspec.to_builtins(faults.specs())}
 
     def health(self, status: str | None = None) -> Health:
         svc = self.service

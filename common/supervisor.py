@@ -217,6 +217,18 @@ class Supervisor:
         self.event("signal", service, pid=child.proc.pid, signal=signal.Signals(sig).name)
         return child.proc.pid
 
+    def process_fault(self, fault: Any, thaw: list[tuple[float, str]], elapsed: float) -> None:
+        """Kill a child (the restart policy brings it back) or freeze it until elapsed + for_s."""
+        sig = signal.SIGKILL if fault.action == "kill" else signal.SIGSTOP
+        self.event("process_fault", fault.service, action=fault.action, for_s=fault.for_s)
+        try:
+            self.kill(fault.service, sig)
+        except (RuntimeError, KeyError, ProcessLookupError) as e:
+            self.event("fault_skipped", fault.service, reason=str(e))
+            return
+        if fault.action == "freeze":
+            thaw.append((elapsed + fault.for_s, fault.service))
+
     # -- life cycle -------------------------------------------------------------------------------
     def __enter__(self) -> Supervisor:
         cfg = self.bus_config
@@ -299,8 +311,10 @@ def run_up(
     duration_s: float,
     events_path: str = "",
     progress: bool = True,
+    process_faults: list | None = None,
 ) -> dict[str, Any]:
-    """Start everything, supervise until `duration_s` passes (0 = until Ctrl-C), return a summary."""
+    """Start everything, supervise until `duration_s` passes (0 = until Ctrl-C), return a summary.
+    `process_faults` (common/fault_scenario.py) are carried out at their times after start."""
     from tqdm import tqdm
 
     stop = threading.Event()
@@ -318,10 +332,18 @@ def run_up(
         )
         t0 = time.monotonic()
         last_bar = 0.0
+        pending = sorted(process_faults or [], key=lambda f: f.at_s)
+        thaw: list[tuple[float, str]] = []
         while not stop.is_set():
             elapsed = time.monotonic() - t0
             if duration_s and elapsed >= duration_s:
                 break
+            while pending and elapsed >= pending[0].at_s:
+                sup.process_fault(pending.pop(0), thaw, elapsed)
+            for item in [t for t in thaw if elapsed >= t[0]]:
+                thaw.remove(item)
+                with contextlib.suppress(RuntimeError, ProcessLookupError):
+                    sup.kill(item[1], signal.SIGCONT)
             sup.poll()
             if elapsed - last_bar >= 0.5:
                 bar.update(elapsed - bar.n)

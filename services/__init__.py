@@ -17,6 +17,7 @@ SERVICES: dict[str, str] = {
     "loadgen": "services.loadgen.service:LoadgenService",
     "recorder": "services.recorder.service:RecorderService",
     "replay": "services.replay.service:ReplayService",
+    "view": "services.view.service:ViewService",
 }
 
 

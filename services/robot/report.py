@@ -14,12 +14,14 @@ import numpy as np
 from common import keys
 from common.latency import analyse
 from common.mcap_io import McapReader
-from common.messages import ArmTruth, HandTruth, RobotState
+from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
+from services.robot.model import VELOCITY_LIMIT_RAD_S
 
 
 def task_report(recording: str | Path) -> dict:
     truth_t, truth_q, hand_t, hand_f, hand_g = [], [], [], [], []
     states: list[RobotState] = []
+    intents: list[HandIntent] = []
     for m in McapReader(recording).messages():
         _, stream = keys.stream_of(m.key)
         if stream == keys.TRUTH_ARM:
@@ -33,6 +35,8 @@ def task_report(recording: str | Path) -> dict:
             hand_g.append(h.gesture)
         elif stream == keys.ROBOT_STATE:
             states.append(m.decode())
+        elif stream == keys.HAND_INTENT:
+            intents.append(m.decode())
     report: dict = {}
     if states:
         last = states[-1]
@@ -47,6 +51,11 @@ def task_report(recording: str | Path) -> dict:
         report["tracking"] = {
             "joint_rmse_deg": {"mean": float(rmse.mean()), "per_joint": rmse.round(3).tolist()}
         }
+    if states:
+        speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
+        report.setdefault("tracking", {})["max_joint_speed_ratio"] = float(speed.max())
+    if hand_t and intents:
+        report["gesture"] = gesture_delays(np.array(hand_t), hand_g, intents)
     if states and hand_t:
         ht, hf, hg = np.array(hand_t), np.array(hand_f), np.array(hand_g)
         pairs = []
@@ -61,6 +70,7 @@ def task_report(recording: str | Path) -> dict:
             report["force"] = {
                 "rmse_n": float(np.sqrt(np.mean((p[:, 0] - p[:, 1]) ** 2))),
                 "desired_vs_truth_rmse_n": float(np.sqrt(np.mean((p[:, 2] - p[:, 1]) ** 2))),
+                "max_grasp_n": float(max(s.grasp_force_n for s in states)),
                 "note": "measured fingertip force (contacts) and the controller's desired force vs the operator's true force",
             }
     lat = analyse(recording)
@@ -79,3 +89,23 @@ def task_report(recording: str | Path) -> dict:
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",
     }
     return report
+
+
+def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIntent]) -> dict:
+    """For each change of the true gesture: time (source clock) until the decoder's intent, for
+    data measured after the change, first shows the new gesture and keeps it for 5 decisions."""
+    src = np.array([min((o.stamp_ns for o in i.header.origin), default=i.header.stamp_ns) for i in intents])
+    decided = np.array([i.gesture for i in intents])
+    delays = []
+    changes = [k for k in range(1, len(truth_g)) if truth_g[k] != truth_g[k - 1]]
+    for k in changes:
+        start = truth_t[k]
+        end = truth_t[changes[changes.index(k) + 1]] if k != changes[-1] else src[-1]
+        idx = np.flatnonzero((src >= start) & (src < end))
+        hits = [j for n, j in enumerate(idx) if all(decided[idx[n : n + 5]] == truth_g[k])]
+        if hits:
+            delays.append((src[hits[0]] - start) / 1e6)
+    missed = len(changes) - len(delays)
+    stats = {"p50": float(np.median(delays)), "max": float(max(delays))} if delays else {}
+    return {"changes": len(changes), "missed": missed, "delay_ms": stats,
+            "note": "source-time delay from a true gesture change to 5 agreeing decisions on data after it"}  # fmt: skip

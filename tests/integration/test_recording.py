@@ -137,7 +137,9 @@ def test_latency_report_has_per_hop_figures(hub, tmp_path):
         answers = hub.bus.ask(keys.ctl("recorder", "status"), timeout_s=2)
         return answers[0]["counters"].get("written", 0) if answers else 0
 
-    wait_until(lambda: recorded() > 2500, 30, "2500 messages recorded")  # on a loaded machine, not a fixed sleep
+    wait_until(
+        lambda: recorded() > 2500, 30, "2500 messages recorded"
+    )  # on a loaded machine, not a fixed sleep
     stop(gen)
     time.sleep(0.3)
     stop(rec)

@@ -1,0 +1,11 @@
+from __future__ import annotations
+
+from common.service import ServiceConfig
+
+
+class ViewConfig(ServiceConfig):
+    rate_hz: float = 50.0  # how often queued messages are forwarded
+    host: str = "127.0.0.1"  # the Foxglove WebSocket server; 0.0.0.0 to watch from another machine
+    port: int = 8765  # 0: any free port (the log and health say which)
+    key_expr: str = "myolink/**"
+    max_rate_hz: float = 50.0  # per channel: a browser does not need 1 kHz; 0 forwards everything

@@ -1,0 +1,44 @@
+"""Every fault scenario in deploy/faults/ runs the whole system and must meet its expectations.
+
+Each run keeps its recording in the test's folder for the post-mortem (the path is in the
+failure message)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.procs import REPO
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+SCENARIOS = sorted((REPO / "deploy" / "faults").glob("*.toml"))
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("models")
+    for kind in ("gesture", "force"):
+        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(out / f"{kind}.json")],
+                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
+    return out
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[s.stem for s in SCENARIOS])
+def test_scenario_meets_its_expectations(scenario, models, tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "common.cli", "up", "--scenario", str(scenario), "--json", "--no-progress",
+         "--set", f'up.run_dir="{tmp_path / "run"}"',
+         "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
+         "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
+        cwd=REPO, capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert done.stdout, done.stderr[-3000:]
+    summary = json.loads(done.stdout)
+    failed = {k: v for k, v in summary["expectations"].items() if not v["ok"]}
+    print(f"\n{scenario.stem}: " + json.dumps({k: v["actual"] for k, v in summary["expectations"].items()}))
+    assert summary["expectations"] and not failed, f"{failed}; recording: {summary['recording']}"
+    assert done.returncode == 0
