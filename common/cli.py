@@ -7,6 +7,7 @@ them, so `myolink --help` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import sys
@@ -96,6 +97,23 @@ def cmd_study(args: argparse.Namespace) -> int:
     else:
         print((Path(args.out) / "study.md").read_text())
         print(f"plots: {', '.join(result['plots'])}")
+    return 0
+
+
+def cmd_netem_proxy(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from common.netem import DelayProxy
+
+    def addr(text: str) -> tuple[str, int]:
+        host, _, port = text.rpartition(":")
+        return host, int(port)
+
+    proxy = DelayProxy(addr(args.listen), addr(args.to), args.delay_ms, args.jitter_ms, seed=args.seed)
+    if args.duration:
+        stop_after(args.duration)
+    with contextlib.suppress(KeyboardInterrupt):
+        asyncio.run(proxy.serve())
     return 0
 
 
@@ -482,6 +500,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)
+
+    netem = sub.add_parser("netem", help="link faults between hosts (no tc netem here)").add_subparsers(
+        dest="netem", required=True
+    )
+    p = netem.add_parser("proxy", help="a TCP proxy that delays each direction by delay ± jitter, in order")
+    p.add_argument("--listen", required=True, metavar="HOST:PORT")
+    p.add_argument("--to", required=True, metavar="HOST:PORT")
+    p.add_argument("--delay-ms", type=float, default=20.0)
+    p.add_argument("--jitter-ms", type=float, default=0.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, default=0.0)
+    p.set_defaults(func=cmd_netem_proxy)
+
+    study = sub.add_parser("study", help="run the system over a sweep and compare (JSON, Markdown, PNG)")
+    p = study.add_subparsers(dest="study", required=True).add_parser(
+        "latency", help="e.g. --sweep fault.hand/intent.delay_ms=0,100,200,300 or acquisition.block_size=5,20"
+    )
+    p.add_argument("--sweep", required=True, metavar="PARAM=V1,V2,...")
+    p.add_argument("--duration", type=float, default=60.0, help="seconds per run (the scenario takes ~56 s)")
+    p.add_argument("--out", default="runs/study", help="folder for the runs, study.json, study.md, study.png")
+    p.add_argument("--config", "-c", help="system config (default deploy/embedded.toml)")
+    p.add_argument("--services", help="comma-separated services per run")
+    p.add_argument("--set", "-s", action="append", default=[], help="config override for every run")
+    p.add_argument("--fault", action="append", default=[], help="a fault injected in every run")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_study)
 
     p = add(
         "view", cmd_view, "live view: stream every key to Foxglove over a WebSocket (ws://127.0.0.1:8765)"

@@ -60,9 +60,9 @@ def analyse(path: str | Path) -> dict[str, Any]:
     reader = McapReader(path)
     e2e: dict[str, list[float]] = defaultdict(list)
     to_rec: dict[str, list[float]] = defaultdict(list)
-    hop_names: dict[str, list[str]] = {}
-    transport: dict[tuple[str, int], list[float]] = defaultdict(list)
-    processing: dict[tuple[str, int], list[float]] = defaultdict(list)
+    hop_names: dict[str, tuple[str, ...]] = {}  # per stream, its longest chain of services
+    transport: dict[tuple[str, tuple[str, ...], int], list[float]] = defaultdict(list)
+    processing: dict[tuple[str, tuple[str, ...], int], list[float]] = defaultdict(list)
     applied: dict[str, list[float]] = defaultdict(list)
     for m in reader.messages():
         _, stream = keys.stream_of(m.key)
@@ -77,7 +77,9 @@ def analyse(path: str | Path) -> dict[str, Any]:
         oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns) - off(h.hops[0].service, 0)
         e2e[stream].append((recv - oldest) / 1e6)
         to_rec[stream].append((recv - h.hops[-1].send_ns + off(h.hops[-1].service, 0)) / 1e6)
-        hop_names.setdefault(stream, [hop.service for hop in h.hops])
+        chain = tuple(hop.service for hop in h.hops)
+        if len(chain) > len(hop_names.get(stream, ())):  # e.g. robot states before any intent have one hop
+            hop_names[stream] = chain
         actuator = off(h.hops[-1].service, 0)
         if msg.applied_ns and h.origin:
             applied["sEMG → prosthesis actuation"].append((msg.applied_ns - actuator - oldest) / 1e6)
@@ -90,17 +92,17 @@ def analyse(path: str | Path) -> dict[str, Any]:
         for i, hop in enumerate(h.hops):
             if i > 0:
                 shift = off(hop.service, 0) - off(h.hops[i - 1].service, 0)
-                transport[(stream, i)].append((hop.recv_ns - h.hops[i - 1].send_ns - shift) / 1e6)
+                transport[(stream, chain, i)].append((hop.recv_ns - h.hops[i - 1].send_ns - shift) / 1e6)
             if hop.send_ns >= 0:
-                processing[(stream, i)].append((hop.send_ns - hop.recv_ns) / 1e6)
+                processing[(stream, chain, i)].append((hop.send_ns - hop.recv_ns) / 1e6)
     streams = {}
     for stream, names in sorted(hop_names.items()):
         hops = []
         for i, name in enumerate(names):
             entry: dict[str, Any] = {"service": name}
             if i > 0:
-                entry["transport_ms"] = summary(transport[(stream, i)])
-            entry["processing_ms"] = summary(processing[(stream, i)])
+                entry["transport_ms"] = summary(transport[(stream, names, i)])
+            entry["processing_ms"] = summary(processing[(stream, names, i)])
             hops.append(entry)
         streams[stream] = {
             "end_to_end_ms": summary(e2e[stream]),

@@ -30,6 +30,9 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     """Fields every service config has; each service's Config subclasses it."""
 
     rate_hz: float = 100.0
+    # > 0: run the loop thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE;
+    # otherwise the service says so and runs as usual). For the 1 kHz loops on a busy machine.
+    realtime_priority: int = 0
 
 
 C = TypeVar("C", bound=ServiceConfig)
@@ -112,6 +115,8 @@ class Runner:
 
     def run(self) -> None:
         svc = self.service
+        if svc.config.realtime_priority > 0:
+            set_realtime(svc.config.realtime_priority, svc.log)
         next_health = 0
         while not (self.stop_event.is_set() or svc.finished):
             now = now_ns()
@@ -121,6 +126,19 @@ class Runner:
                 next_health = now + HEALTH_PERIOD_NS
             self.loop.sleep()
         self._health.put(self.health(status="stopping"))
+
+
+def set_realtime(priority: int, log: logging.Logger) -> bool:
+    """SCHED_FIFO for the calling thread (the loop), so a loaded machine wakes it on time."""
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as e:
+        log.warning("realtime priority %d refused (%s): running at normal priority", priority, e)
+        return False
+    log.info("loop runs under SCHED_FIFO priority %d", priority)
+    return True
 
 
 def install_stop_signals(stop: threading.Event) -> None:

@@ -4,13 +4,16 @@ namespaces, TLS + authentication + ACL on, compared with the same deployment on 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 
+from common.netem import nft_loss_rules
 from common.security import init_credentials
 from common.supervisor import free_loopback_port
 from tests.netns import Lab, skip_reason
@@ -40,15 +43,24 @@ def _wait_listening(prefix: list[str], port: int, timeout_s: float = 20) -> None
 
 
 def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int,
-           prefix_of=lambda host: []) -> dict[str, dict]:  # fmt: skip
-    """Run the router and one `myolink up` per host; return each host's JSON summary."""
+           prefix_of=lambda host: [], port_of=None, restart_router_after_s: float = 0.0) -> dict[str, dict]:  # fmt: skip
+    """Run the router and one `myolink up` per host; return each host's JSON summary.
+    `port_of(host)` may send a host through another port (a delay proxy) instead of the router's;
+    `restart_router_after_s` (from the last host's start) kills the router and starts it again."""
     endpoint = f"tls/{router_ip}:{port}"
-    router = subprocess.Popen(
-        [*prefix_of("router"), sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
-         "--credentials", str(credentials), "--listen", endpoint],
-        cwd=REPO, stdout=open(tmp / "router.log", "wb"), stderr=subprocess.STDOUT,  # noqa: SIM115
-    )  # fmt: skip
+    argv = [*prefix_of("router"), sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
+            "--credentials", str(credentials), "--listen", endpoint]  # fmt: skip
+    log = open(tmp / "router.log", "ab")  # noqa: SIM115
+    routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)]
+
+    def restart_router() -> None:
+        routers[-1].kill()
+        routers[-1].wait(10)
+        time.sleep(1.0)  # down for a second, then back on the same endpoint
+        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT))
+
     procs: dict[str, subprocess.Popen] = {}
+    timer = threading.Timer(restart_router_after_s, restart_router) if restart_router_after_s else None
     try:
         _wait_listening(prefix_of("router"), port)
         for host in START_ORDER:
@@ -56,7 +68,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             procs[host] = subprocess.Popen(
                 [*prefix_of(host), sys.executable, "-m", "common.cli", "up", "-c", f"deploy/hosts/{host}.toml",
                  "--duration", str(HOSTS[host]), "--json", "--no-progress", "--events", str(events),
-                 "--rig", "lab", "--set", f'bus.connect=["{endpoint}"]',
+                 "--rig", "lab", "--set", f'bus.connect=["tls/{router_ip}:{(port_of or (lambda h: port))(host)}"]',
                  "--set", f'bus.credentials_dir="{credentials}"', "--set", f'up.run_dir="{tmp / host}"',
                  "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
                  "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
@@ -65,6 +77,8 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             wait_until(lambda events=events, proc=procs[host]: proc.poll() is not None or
                        any(e["event"] == "alive" for e in read_events(events)), 60, f"{host} services up")  # fmt: skip
             time.sleep(2.0)  # let every host's services be up before the next starts
+        if timer:
+            timer.start()
         out = {}
         for host, proc in procs.items():
             stdout, _ = proc.communicate(timeout=HOSTS[host] + 60)
@@ -72,11 +86,14 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             out[host] = json.loads(stdout)
         return out
     finally:
+        if timer:
+            timer.cancel()
+            timer.join()
         for proc in procs.values():
             if proc.poll() is None:
                 proc.kill()
-        router.terminate()
-        router.wait(10)
+        routers[-1].terminate()
+        routers[-1].wait(10)
 
 
 def _check_task(result: dict[str, dict]) -> dict:
@@ -125,3 +142,40 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path):
                                                           "figures": figures}, indent=2))  # fmt: skip
     assert {"sEMG → finger", "IMU → joint", "sEMG → prosthesis"} <= set(figures)
     assert result_prosthesis_tracked(ns_latency)
+
+
+@pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
+def test_task_completes_over_slow_and_lossy_links_and_a_router_restart(tmp_path):
+    """Transport faults between hosts: the robot host reaches the router through a userspace proxy
+    adding 20 ± 5 ms each way (no tc netem here), nftables drops 3 % of the estimation host's
+    packets to the router (TCP retransmits them), and the router is killed and restarted during the
+    grasp. The clients reconnect and the task completes; the robot's actuation latency shows the
+    link's delay."""
+    credentials = tmp_path / "credentials"
+    init_credentials(credentials, ["198.18.0.1"], days=1)
+    models = _models(tmp_path)
+    with Lab(["router", *HOSTS]) as lab:
+        router_ip = lab.addresses["router"]
+        proxy = subprocess.Popen(
+            [*lab.exec_prefix("router"), sys.executable, "-m", "common.cli", "netem", "proxy", "--listen",
+             f"{router_ip}:7448", "--to", f"{router_ip}:7447", "--delay-ms", "20", "--jitter-ms", "5"],
+            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        try:
+            for cmd in nft_loss_rules("myolink_loss", router_ip, 3):
+                subprocess.run([*lab.exec_prefix("estimation"), *cmd], check=True, capture_output=True)
+            result = deploy(tmp_path, credentials, models, router_ip, 7447, prefix_of=lab.exec_prefix,
+                            port_of=lambda host: 7448 if host == "robot" else 7447,
+                            restart_router_after_s=22.0)  # fmt: skip
+            dropped = subprocess.run([*lab.exec_prefix("estimation"), "nft", "list", "table", "inet", "myolink_loss"],
+                                     capture_output=True, text=True).stdout  # fmt: skip
+        finally:
+            proxy.terminate()
+            proxy.wait(10)
+    latency = _check_task(result)
+    print(
+        "\nslow + lossy links:", json.dumps({k: latency[k] for k in ("end_to_end_ms", "motion_to_joint_ms")})
+    )
+    lost = re.search(r"counter packets (\d+)", dropped)
+    assert lost and int(lost.group(1)) > 0, dropped  # nftables really dropped packets
+    assert latency["end_to_end_ms"]["p50"] > 20.0  # the intent crossed the 20 ms link to the robot
