@@ -172,6 +172,7 @@ def test_task_completes_over_slow_and_lossy_links_and_a_router_restart(tmp_path)
         finally:
             proxy.terminate()
             proxy.wait(10)
+    assert (tmp_path / "router.log").read_text().count("listening on") == 2, "the router was restarted"
     latency = _check_task(result)
     print(
         "\nslow + lossy links:", json.dumps({k: latency[k] for k in ("end_to_end_ms", "motion_to_joint_ms")})
