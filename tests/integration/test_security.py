@@ -75,6 +75,14 @@ def test_acl_lets_only_the_hand_tracker_drive_the_hand_and_only_the_arm_tracker_
             "--connect", endpoint, "--set", f'bus.credentials_dir="{credentials}"']  # fmt: skip
     log = open(tmp_path / "robot.log", "wb")  # noqa: SIM115
     robot = subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        _drive_attempts(endpoint, credentials)
+    finally:
+        exit_code = stop(robot)
+    assert exit_code == 0
+
+
+def _drive_attempts(endpoint: str, credentials: Path) -> None:
     states: list[RobotState] = []
     with client(endpoint, credentials, "recorder") as watcher, client(endpoint, credentials, "prosthesis") as intruder, \
          client(endpoint, credentials, "hand_tracker") as hand, client(endpoint, credentials, "ctl") as operator:  # fmt: skip
@@ -100,4 +108,3 @@ def test_acl_lets_only_the_hand_tracker_drive_the_hand_and_only_the_arm_tracker_
         )
         assert operator.ask(keys.ctl("robot", "status"), timeout_s=2.0)  # the operator may ask
         assert intruder.ask(keys.ctl("robot", "status"), timeout_s=1.0) == []  # the prosthesis may not
-    assert stop(robot) == 0
