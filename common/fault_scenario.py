@@ -32,7 +32,9 @@ class Expect(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     min_lifted_m: float | None = None
     min_held_s: float | None = None
     max_force_rmse_n: float | None = None
-    max_grasp_force_n: float | None = None  # never crushed
+    max_grasp_force_n: float | None = None  # measured contact force: never crushed
+    max_commanded_force_n: float | None = None  # what the hand controller applied, after limits
+    max_force_estimate_rmse_n: float | None = None  # the hand tracker's estimate vs the true force
     max_gesture_delay_ms: float | None = None  # slowest settled gesture decision after a change
     max_joint_speed_ratio: float | None = None  # of the joint velocity limits, around each process
     # fault: from the signal to `recovery_window_s` after the service is back (smooth recovery)
@@ -85,6 +87,8 @@ def check(expect: Expect, summary: dict) -> dict[str, dict]:
             add(name, want, outcome.get(name), outcome.get(name) == want)
     bounds = [("min_lifted_m", ("outcome", "lifted_m"), 1), ("min_held_s", ("outcome", "held_s"), 1),
               ("max_force_rmse_n", ("force", "rmse_n"), -1), ("max_grasp_force_n", ("force", "max_grasp_n"), -1),
+              ("max_commanded_force_n", ("force", "max_desired_n"), -1),
+              ("max_force_estimate_rmse_n", ("force", "desired_vs_truth_rmse_n"), -1),
               ("max_gesture_delay_ms", ("gesture", "delay_ms", "max"), -1)]  # fmt: skip
     for name, path, sign in bounds:
         want = getattr(expect, name)

@@ -7,7 +7,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest
 
-from tests.procs import Hub
+from tests.procs import Hub, train_models
 
 
 @pytest.fixture
@@ -15,3 +15,9 @@ def hub():
     h = Hub()
     yield h
     h.close()
+
+
+@pytest.fixture(scope="session")
+def trained_models(tmp_path_factory):
+    """The hand tracker's models, trained once per test session by `myolink train` (seconds)."""
+    return train_models(tmp_path_factory.mktemp("models"))

@@ -75,3 +75,11 @@ def alive_set(hub: Hub) -> set[str]:
     alive: set[str] = set()
     hub.bus.watch_alive(lambda svc, up, _t: alive.add(svc) if up else alive.discard(svc))
     return alive
+
+
+def train_models(out: Path) -> Path:
+    """gesture.json and force.json in `out`, from `myolink train` on a synthetic session."""
+    for kind in ("gesture", "force"):
+        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(out / f"{kind}.json")],
+                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
+    return out

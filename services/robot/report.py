@@ -71,6 +71,7 @@ def task_report(recording: str | Path) -> dict:
                 "rmse_n": float(np.sqrt(np.mean((p[:, 0] - p[:, 1]) ** 2))),
                 "desired_vs_truth_rmse_n": float(np.sqrt(np.mean((p[:, 2] - p[:, 1]) ** 2))),
                 "max_grasp_n": float(max(s.grasp_force_n for s in states)),
+                "max_desired_n": float(max(s.desired_force_n for s in states)),
                 "note": "measured fingertip force (contacts) and the controller's desired force vs the operator's true force",
             }
     lat = analyse(recording)

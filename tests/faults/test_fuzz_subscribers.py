@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import math
 import random
-import subprocess
-import sys
 import time
 
 import msgspec
@@ -28,7 +26,7 @@ from common.messages import (
     encode,
     frame,
 )
-from tests.procs import REPO, alive_set, stop, wait_until
+from tests.procs import alive_set, stop, wait_until
 
 pytestmark = pytest.mark.integration
 INF, NAN = float("inf"), float("nan")
@@ -55,17 +53,9 @@ INPUTS = {  # service → (stream, messages that must be rejected, extreme but v
 }  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def models(tmp_path_factory):
-    out = tmp_path_factory.mktemp("models")
-    for kind in ("gesture", "force"):
-        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(out / f"{kind}.json")],
-                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
-    return out
-
-
 @pytest.mark.parametrize("service", list(INPUTS))
-def test_fuzzed_inputs_are_counted_and_never_crash_the_service(service, hub, models, tmp_path):
+def test_fuzzed_inputs_are_counted_and_never_crash_the_service(service, hub, trained_models, tmp_path):
+    models = trained_models
     alive = alive_set(hub)
     outputs: list = []
     hub.bus.subscribe(keys.ROBOT_STATE, RobotState, outputs.append)

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -18,17 +17,9 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 SCENARIOS = sorted((REPO / "deploy" / "faults").glob("*.toml"))
 
 
-@pytest.fixture(scope="module")
-def models(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("models")
-    for kind in ("gesture", "force"):
-        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(out / f"{kind}.json")],
-                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
-    return out
-
-
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[s.stem for s in SCENARIOS])
-def test_scenario_meets_its_expectations(scenario, models, tmp_path):
+def test_scenario_meets_its_expectations(scenario, trained_models, tmp_path):
+    models = trained_models
     done = subprocess.run(
         [sys.executable, "-m", "common.cli", "up", "--scenario", str(scenario), "--json", "--no-progress",
          "--set", f'up.run_dir="{tmp_path / "run"}"',

@@ -17,13 +17,9 @@ from tests.procs import REPO, alive_set, wait_until
 pytestmark = pytest.mark.integration
 
 
-@pytest.fixture(scope="module")
-def model_files(tmp_path_factory):
-    d = tmp_path_factory.mktemp("models")
-    for kind in ("gesture", "force"):
-        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(d / f"{kind}.json")],
-                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
-    return d / "gesture.json", d / "force.json"
+@pytest.fixture
+def model_files(trained_models):
+    return trained_models / "gesture.json", trained_models / "force.json"
 
 
 def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, model_files):

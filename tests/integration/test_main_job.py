@@ -28,11 +28,8 @@ def event(events, kind, service=""):
     )
 
 
-def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path):
-    models = tmp_path / "models"
-    for kind in ("gesture", "force"):
-        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(models / f"{kind}.json")],
-                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
+def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models):
+    models = trained_models
     events = tmp_path / "events.jsonl"
     proc = subprocess.Popen(
         [sys.executable, "-m", "common.cli", "up", "--duration", "48", "--json", "--no-progress", "--events", str(events),

@@ -24,14 +24,6 @@ HOSTS = {"sensing": 62, "estimation": 72, "robot": 78, "prosthesis": 78}  # seco
 START_ORDER = ("robot", "prosthesis", "estimation", "sensing")  # consumers first; acquisition waits for them
 
 
-def _models(tmp: Path) -> Path:
-    models = tmp / "models"
-    for kind in ("gesture", "force"):
-        subprocess.run([sys.executable, "-m", "common.cli", "train", kind, "--out", str(models / f"{kind}.json")],
-                       cwd=REPO, check=True, capture_output=True, timeout=120)  # fmt: skip
-    return models
-
-
 def _wait_listening(prefix: list[str], port: int, timeout_s: float = 20) -> None:
     def listening() -> bool:
         out = subprocess.run(
@@ -116,10 +108,10 @@ def result_prosthesis_tracked(latency: dict) -> bool:
 
 
 @pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
-def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path):
+def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, trained_models):
     credentials = tmp_path / "credentials"
     init_credentials(credentials, ["localhost", "127.0.0.1", "198.18.0.1"], days=1)
-    models = _models(tmp_path)
+    models = trained_models
     (tmp_path / "ns").mkdir()
     with Lab(["router", *HOSTS]) as lab:
         ns_latency = _check_task(deploy(tmp_path / "ns", credentials, models, lab.addresses["router"], 7447,
@@ -145,7 +137,7 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path):
 
 
 @pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
-def test_task_completes_over_slow_and_lossy_links_and_a_router_restart(tmp_path):
+def test_task_completes_over_slow_and_lossy_links_and_a_router_restart(tmp_path, trained_models):
     """Transport faults between hosts: the robot host reaches the router through a userspace proxy
     adding 20 ± 5 ms each way (no tc netem here), nftables drops 3 % of the estimation host's
     packets to the router (TCP retransmits them), and the router is killed and restarted during the
@@ -153,7 +145,7 @@ def test_task_completes_over_slow_and_lossy_links_and_a_router_restart(tmp_path)
     link's delay."""
     credentials = tmp_path / "credentials"
     init_credentials(credentials, ["198.18.0.1"], days=1)
-    models = _models(tmp_path)
+    models = trained_models
     with Lab(["router", *HOSTS]) as lab:
         router_ip = lab.addresses["router"]
         proxy = subprocess.Popen(
