@@ -91,7 +91,8 @@ class RobotService(Service[RobotConfig]):
             self.arm_mode = "hold"
             self.bus.counters.add("arm_holds")
             self.log.warning("joint targets stale: holding position")
-        if self.arm_mode == "hold":
+            # hold where the arm is now; re-taking the position every tick would leave only the
+            # damping, and the arm would sink under the unmodelled weight of what it holds
             sim.reference.hold(sim.q, sim.time)
         # the commanded position never moves faster than the joint limits (smooth recovery)
         q_ref, _ = sim.reference.at(sim.time)
