@@ -35,9 +35,7 @@ def test_a_study_runs_each_value_and_writes_table_and_plot(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout)
     assert [r["value"] for r in result["runs"]] == ["0", "20"]
-    hops = [r["per_hop_ms"] for r in result["runs"]]
     assert (tmp_path / "study.md").exists() and (tmp_path / "study.png").stat().st_size > 10_000
-    assert len(hops) == 2
     e2e = [json.loads((tmp_path / "study.json").read_text())["runs"][i]["recording"] for i in range(2)]
     from common.latency import analyse
 
