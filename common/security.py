@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import secrets
 import subprocess
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from common import keys
@@ -32,7 +32,6 @@ class Role:
     answers_ctl: bool = True  # serves ctl/<own name>/**
     asks_ctl: bool = False  # may query any ctl/** endpoint (operators, the supervisor)
     system: bool = True  # health and liveliness of its own
-    extra: dict = field(default_factory=dict)
 
 
 ROLES: dict[str, Role] = {

@@ -9,6 +9,7 @@ is warm-started from the last solution.
 
 from __future__ import annotations
 
+import collections
 import time
 from dataclasses import dataclass
 
@@ -60,7 +61,10 @@ class CylinderMpc:
         q0, lo, hi = self._vectors(0.0, 0.0, 0.0)
         self._solver.setup(big_p, q0, self._a_matrix, lo, hi, verbose=False, warm_starting=True,
                            polishing=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=4000)  # fmt: skip
-        self.solve_times_s: list[float] = []
+        self.solve_times_s: collections.deque[float] = collections.deque(
+            maxlen=200_000
+        )  # bounded: a service runs for days
+        self.last_solve_s = 0.0
         self.failures = 0
 
     def _vectors(self, x0: float, x_d: float, u_prev: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,7 +86,8 @@ class CylinderMpc:
         q, lo, hi = self._vectors(x0, x_d, u_prev)
         self._solver.update(q=q, l=lo, u=hi)
         result = self._solver.solve(raise_error=False)  # a failed solve falls back below
-        self.solve_times_s.append(time.perf_counter() - start)
+        self.last_solve_s = time.perf_counter() - start
+        self.solve_times_s.append(self.last_solve_s)
         if result.info.status_val not in (1, 2):  # solved, solved inaccurate
             self.failures += 1
             u = x0 + np.clip(x_d - x0, -self.max_step, self.max_step) / (1 - self.a)

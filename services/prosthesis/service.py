@@ -99,13 +99,14 @@ class ProsthesisService(Service[ProsthesisConfig]):
         rising = np.minimum(self.wanted, self.targets + step)
         self.targets = np.where(self.wanted > self.targets, rising, self.wanted)  # releases are immediate
         with self._lock:
-            before = len(self.controller.solve_times_s())
+            for f in self.controller.fingers:
+                f.mpc.last_solve_s = 0.0
             u = self.controller.step(self.targets, self._readings.x_mm, self._readings.pressure_n)
-            solves = self.controller.solve_times_s()[before:]
+            slowest = max(f.mpc.last_solve_s for f in self.controller.fingers)
         if any(f.fault for f in self.controller.fingers):
             self._flags.add("sensor_fault")
         self._readings = self.hand.step(u, 1.0 / c.rate_hz)
-        self._publish(u, max(solves, default=0.0))
+        self._publish(u, slowest)
 
     def _set_targets(self, intent: HandIntent) -> None:
         total = self.config.k_p * intent.force_n
