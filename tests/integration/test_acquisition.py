@@ -126,13 +126,16 @@ def test_live_lsl_samples_are_published_and_nan_is_zeroed_and_flagged(hub, tmp_p
     )
     wait_until(lambda: "acquisition" in alive, 30, "acquisition alive (LSL inlet open)")
     time.sleep(0.5)
+    # paced on an absolute 1 kHz schedule, as an amplifier's own clock would be: LSL's dejitter
+    # fits stamps to the nominal rate, so a slower push rate would bend the stamps, not our mapping
     pushed_at = []
+    t_start = time.monotonic()
     for i in range(2000):
         row = [float(i), 1.0, -1.0, float("nan") if i % 100 == 7 else 0.5]
         outlet.push_sample(row)
         pushed_at.append(time.monotonic_ns())
         if i % 10 == 9:
-            time.sleep(0.01)
+            time.sleep(max(0.0, t_start + (i + 1) * 1e-3 - time.monotonic()))
     wait_until(lambda: sum(b.samples.shape[0] for b in got) >= 1900, 20, "samples through zenoh")
     x = np.concatenate([b.array() for b in got])
     assert np.isfinite(x).all(), "a NaN was published as a number"
