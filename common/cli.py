@@ -290,10 +290,33 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_loop(args: argparse.Namespace) -> int:
+    from common.bench.loop import run_loop_bench
+
+    result = run_loop_bench(args.rate, args.work_us, args.seconds, args.realtime_priority)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        late = result["wake_late"]
+        print(f"{result['rate_hz']:.0f} Hz, {result['work_us']:.0f} µs of work a tick: overruns "
+              f"{result['overrun_rate'] * 100:.2f} % of {result['ticks']} ticks; wake-up late p50 "
+              f"{late['p50_us']:.0f} µs, p99 {late['p99_us']:.0f} µs, max {late['max_us']:.0f} µs")  # fmt: skip
+    return 0
+
+
 def cmd_bench_robot(args: argparse.Namespace) -> int:
     from services.robot.bench import bench_robot
 
-    print(json.dumps(bench_robot(args.n), indent=2))
+    result = bench_robot(args.n)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    s = result["step_plus_control"]
+    print(f"step + control p50 {s['p50_us']:.0f} µs  p99 {s['p99_us']:.0f} µs  (real-time factor "
+          f"{s['real_time_factor_p50']}; mujoco p50 {result['mujoco_step']['p50_us']:.0f} µs, "
+          f"our control p50 {result['control_p50_us']:.0f} µs)")  # fmt: skip
+    for name, p in result["per_phase"].items():
+        print(f"  {name:<16} p50 {p['p50_us']:6.0f} µs  p99 {p['p99_us']:6.0f} µs  ({p['ticks']} ticks)")
     return 0
 
 
@@ -570,8 +593,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_eval_commands(ev)
     add_bench_commands(bench)
+    p = bench.add_parser(
+        "loop", help="this machine's floor for a fixed-rate loop (overruns, wake-up lateness)"
+    )
+    p.add_argument("--rate", type=float, default=1000.0)
+    p.add_argument(
+        "--work-us", type=float, default=100.0, help="busy work per tick (the robot step: ~130 µs)"
+    )
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--realtime-priority", type=int, default=0, help="> 0: SCHED_FIFO (root)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_loop)
     p = bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
-    p.add_argument("--n", type=int, default=5000)
+    p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
     add_commands(sub)

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from common.clock import now_ns
+
+RECENT_TICKS = 4096  # the window the work-time percentiles are taken over
 
 
 class RateLoop:
@@ -13,6 +17,11 @@ class RateLoop:
     When a step runs past the next deadline the missed ticks are skipped (no burst of catch-up
     steps) and counted as overruns; sources that must emit an exact sample count compute it from
     elapsed time instead of counting ticks.
+
+    An overrun has two possible causes, and they need different fixes: the step's own work took
+    longer than a period (`overruns_work`: make the step cheaper), or the OS woke the loop so late
+    that the rest of the period was too short (the remainder: a loaded machine, or a priority).
+    The work time of the last RECENT_TICKS steps is kept for its percentiles.
     """
 
     def __init__(self, rate_hz: float) -> None:
@@ -22,8 +31,12 @@ class RateLoop:
         self.start_ns = now_ns()
         self.tick = 0
         self.overruns = 0
+        self.overruns_work = 0
         self.late_ns_max = 0
         self._jitter_sum_ns = 0
+        self._woke_ns = self.start_ns
+        self._work_ns = np.zeros(RECENT_TICKS, np.int64)
+        self._n_work = 0
 
     @property
     def next_deadline_ns(self) -> int:
@@ -33,15 +46,21 @@ class RateLoop:
         """Wait for the next deadline; return the number of ticks skipped (0 when on time)."""
         deadline = self.next_deadline_ns
         now = now_ns()
+        work = now - self._woke_ns
+        self._work_ns[self._n_work % RECENT_TICKS] = work
+        self._n_work += 1
         skipped = 0
         if now > deadline:
             skipped = (now - deadline) // self.period_ns
             self.overruns += 1
+            if work > self.period_ns:
+                self.overruns_work += 1
             self.tick += skipped
             deadline = self.next_deadline_ns
         else:
             time.sleep((deadline - now) / 1e9)
-        late = now_ns() - deadline
+        self._woke_ns = now_ns()
+        late = self._woke_ns - deadline
         if late > 0:
             self.late_ns_max = max(self.late_ns_max, late)
             self._jitter_sum_ns += late
@@ -50,3 +69,10 @@ class RateLoop:
 
     def mean_late_us(self) -> float:
         return self._jitter_sum_ns / max(self.tick, 1) / 1e3
+
+    def work_us(self, *q: float) -> list[float]:
+        """Percentiles q (0–100) of the step's own work time over the recent ticks, µs."""
+        n = min(self._n_work, RECENT_TICKS)
+        if not n:
+            return [0.0] * len(q)
+        return [float(v) / 1e3 for v in np.percentile(self._work_ns[:n], q)]

@@ -98,10 +98,14 @@ class Runner:
         svc = self.service
         counters = svc.bus.counters.snapshot()
         counters["overruns"] = self.loop.overruns
+        counters["overruns_work"] = self.loop.overruns_work
+        work_p50, work_p99 = self.loop.work_us(50, 99)
         gauges = {
             "loop_rate_hz": self.loop.tick / max((now_ns() - self.loop.start_ns) / 1e9, 1e-9),
             "loop_late_us_mean": self.loop.mean_late_us(),
             "loop_late_us_max": self.loop.late_ns_max / 1e3,
+            "loop_work_us_p50": work_p50,
+            "loop_work_us_p99": work_p99,
         }
         gauges.update(svc.gauges())
         return Health(

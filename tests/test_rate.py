@@ -21,3 +21,17 @@ def test_schedule_is_absolute_so_ticks_track_elapsed_time():
     # deadlines are start + k·period: the tick count is what elapsed time allows, never more
     elapsed_ticks = (time.monotonic_ns() - loop.start_ns) // loop.period_ns
     assert loop.tick <= elapsed_ticks + 1
+
+
+def test_an_overrun_from_the_steps_own_work_is_told_apart_from_a_late_wake():
+    loop = RateLoop(200.0)  # 5 ms
+    loop.sleep()
+    time.sleep(0.012)  # the work itself is longer than a period
+    loop.sleep()
+    assert loop.overruns == 1 and loop.overruns_work == 1
+    assert loop.work_us(100)[0] >= 12_000
+    # a short step after a wake that came too late: an overrun, but not the work's fault
+    time.sleep(max(0.0, (loop.next_deadline_ns - time.monotonic_ns()) / 1e9) + 0.001)
+    loop._woke_ns = time.monotonic_ns()  # as if the OS handed the loop the CPU only now
+    loop.sleep()
+    assert loop.overruns == 2 and loop.overruns_work == 1

@@ -9,6 +9,7 @@ compensated model has any), so the same object serves offline evaluation and the
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,10 @@ class Logarithmic(ForceEstimator):
     def curve(self, x):
         return self.a * np.log(np.maximum(x, self.x_floor)) + self.c
 
+    def curve_at(self, x: float) -> float:
+        """curve() for one sample, without numpy's per-call cost."""
+        return self.a * math.log(max(x, self.x_floor)) + self.c
+
     def slope(self, x: float) -> float:
         return self.a / max(x, self.x_floor)
 
@@ -79,6 +84,57 @@ class Logarithmic(ForceEstimator):
 class CompensatorState:
     state: str = "transient"  # "transient" | "steady"
     x_star: float | None = None  # the last local maximum of the envelope
+
+
+class SignChanges:
+    """The zero-crossing rate of Δx over a sliding window of envelope samples, kept up to date
+    in O(1) a sample (the live estimator runs at 1 kHz; numpy over the window each sample cost
+    a quarter of the hand tracker's CPU).
+
+    zcr = sign changes between consecutive non-zero Δx / (non-zero Δx − 1), as in the paper.
+    """
+
+    def __init__(self, window: int) -> None:
+        self.window = window  # samples of x kept: window Δx
+        self.x: deque[float] = deque()
+        self.signs: deque[int] = deque()  # sign of each Δx in the window (0 kept for alignment)
+        self.nonzero = 0
+        self.changes = 0
+        self._last_sign = 0  # the newest non-zero sign
+
+    def push(self, x: float) -> None:
+        if self.x:
+            d = x - self.x[-1]
+            sign = (d > 0) - (d < 0)
+            self.signs.append(sign)
+            if sign:
+                self.changes += self._last_sign != 0 and sign != self._last_sign
+                self._last_sign = sign
+                self.nonzero += 1
+        self.x.append(x)
+        if len(self.x) > self.window + 1:
+            self.x.popleft()
+            self._drop_oldest_sign()
+
+    def _drop_oldest_sign(self) -> None:
+        sign = self.signs.popleft()
+        if not sign:
+            return
+        self.nonzero -= 1
+        following = next((s for s in self.signs if s), 0)
+        if following and following != sign:
+            self.changes -= 1
+        if not self.nonzero:
+            self._last_sign = 0
+
+    def zcr(self) -> float:
+        return self.changes / (self.nonzero - 1) if self.nonzero > 1 else 0.0
+
+    def rising(self) -> bool:
+        return self.x[-1] > self.x[0]
+
+    def __len__(self) -> int:
+        return len(self.x)
 
 
 class CompensatedLog(ForceEstimator):
@@ -98,7 +154,7 @@ class CompensatedLog(ForceEstimator):
         self.dead_zone, self.f_min, self.f_max = dead_zone, f_min, f_max
         self.base = base or Logarithmic()
         self._st = CompensatorState()
-        self._hist: list[float] = []
+        self._window = SignChanges(window)
 
     def fit(self, x, force):
         self.base.fit(x, force)
@@ -114,30 +170,24 @@ class CompensatedLog(ForceEstimator):
 
     def reset(self) -> None:
         self._st = CompensatorState()
-        self._hist = []
+        self._window = SignChanges(self.window)
 
     @property
     def state(self) -> CompensatorState:
         return self._st
 
     def step(self, x: float) -> float:
-        h = self._hist
-        h.append(x)
-        if len(h) > self.window + 1:
-            del h[0]
+        w = self._window
+        w.push(x)
         st = self._st
-        if len(h) > 2:
-            d = np.diff(h)
-            signs = np.sign(d[d != 0])
-            zcr = float(np.mean(signs[1:] != signs[:-1])) if len(signs) > 1 else 0.0
-            rising = h[-1] > h[0]
-            st.state = "transient" if rising and zcr < self.zcr_eps else "steady"
+        if len(w) > 2:
+            st.state = "transient" if w.rising() and w.zcr() < self.zcr_eps else "steady"
         if st.state == "transient" or st.x_star is None:
             st.x_star = x if st.x_star is None or st.state == "transient" else st.x_star
-            f = float(self.base.curve(np.array([x]))[0])
+            f = self.base.curve_at(x)
         else:
             xs = st.x_star
-            f = float(self.base.curve(np.array([xs]))[0]) + self.base.slope(xs) * (x - xs)
+            f = self.base.curve_at(xs) + self.base.slope(xs) * (x - xs)
         if x < (self.dead_zone or 0.0):
             st.x_star = None
             return 0.0

@@ -1,25 +1,55 @@
-"""`myolink bench robot`: simulation step + control time per 1 kHz tick (this machine, no bus)."""
+"""`myolink bench robot`: simulation step + control time per 1 kHz tick (this machine, no bus).
+
+The robot steps the synthetic operator's reach–grasp–lift scenario, targets at 100 Hz as the arm
+tracker sends them, so the figure includes the contacts of a real grasp (a hand in free air
+steps about twice as fast). The mujoco share is reported apart from our own control code.
+"""
 
 from __future__ import annotations
 
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from common.stats import summary
 
 
-def bench_robot(n: int = 5000) -> dict:
+def bench_robot(n: int = 0) -> dict:
+    """`n` > 0 stops after n ticks (a quick check); 0 steps the scenario to the end of its release."""
+    from services.acquisition.scenario import Script, load_scenario
     from services.robot.sim import RobotSim
 
     sim = RobotSim()
-    times = []
-    for k in range(n):
-        if k % 10 == 0:  # a 100 Hz target stream
-            sim.reference.update(sim.q + 0.002 * np.sin(k / 500), sim.time)
+    scenario = load_scenario("reach_grasp_lift")
+    script = Script(scenario, loop=False)
+    names = [p.name for p in scenario.phases]
+    end_s = script.starts[names.index("release") + 1]
+    ticks = round(end_s / sim.dt) if n <= 0 else min(n, round(end_s / sim.dt))
+    step_us = np.zeros(ticks)
+    physics_us = np.zeros(ticks)
+    phase = np.zeros(ticks, int)
+    for k in tqdm(range(ticks), desc="robot bench", unit="tick", mininterval=1.0, leave=False):
+        state = script.evaluate(np.array([k * sim.dt]))
+        i = int(state.phase_index[0])
         t0 = time.perf_counter_ns()
-        sim.step("power", 5.0)
-        times.append((time.perf_counter_ns() - t0) / 1e3)
-    s = summary(times, "us")
-    s["real_time_factor_p50"] = round(1000.0 / s["p50_us"], 2)
-    return {"step_plus_control": s, "timestep_ms": sim.dt * 1e3}
+        if k % 10 == 0:  # the arm tracker's 100 Hz targets
+            sim.reference.update(state.q[0], sim.time)
+        sim.step(scenario.phases[i].gesture, float(state.force_n[0]))
+        step_us[k] = (time.perf_counter_ns() - t0) / 1e3
+        physics_us[k] = sim.physics_ns / 1e3
+        phase[k] = i
+    total = summary(step_us, "us")
+    total["real_time_factor_p50"] = round(1000.0 / total["p50_us"], 2)
+    per_phase = {
+        names[i]: {"ticks": int((phase == i).sum()), "p50_us": round(float(np.median(step_us[phase == i])), 1),
+                   "p99_us": round(float(np.percentile(step_us[phase == i], 99)), 1)}
+        for i in np.unique(phase)
+    }  # fmt: skip
+    return {
+        "step_plus_control": total,
+        "mujoco_step": summary(physics_us, "us"),
+        "control_p50_us": round(float(np.median(step_us - physics_us)), 1),
+        "per_phase": per_phase,
+        "timestep_ms": sim.dt * 1e3,
+    }

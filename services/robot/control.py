@@ -36,29 +36,54 @@ GRASP_KP = (
     HAND_KP  # a softer spring (0.05) tracked force better but let the cylinder slip under the live estimate
 )
 
+# Constants as arrays once: at 1 kHz, converting a list or calling np.clip's Python wrapper each
+# tick cost more than MuJoCo's own step (measured with `myolink bench robot`).
+TORQUE_LIM = np.array(TORQUE_LIMIT_NM, dtype=float)
+VELOCITY_LIM = np.array(VELOCITY_LIMIT_RAD_S, dtype=float)
+JOINT_LO, JOINT_HI = np.array(JOINT_RANGE_RAD, dtype=float).T.copy()
+ACTIVE_MASK = {g: np.array([f in active for f in FINGERS], float) for g, active in ACTIVE.items()}
+NO_FINGER = np.zeros(len(FINGERS))
+
+
+def _posture_kp(gesture: str) -> np.ndarray:
+    """While a grasp force is commanded the active fingers are force-controlled: their posture
+    spring is softened so that it shapes the hand without adding its own squeeze."""
+    kp = np.full(4 * len(FINGERS), HAND_KP)
+    for i, f in enumerate(FINGERS):
+        if f in ACTIVE.get(gesture, ()):
+            kp[4 * i + 1 : 4 * i + 4] = GRASP_KP
+    return kp
+
+
+GRASP_POSTURE_KP = {g: _posture_kp(g) for g in ACTIVE}
+POSTURE_KP = np.full(4 * len(FINGERS), HAND_KP)
+
+
+def clip(x: np.ndarray, lo: np.ndarray | float, hi: np.ndarray | float) -> np.ndarray:
+    """np.clip without its Python wrapper (a few µs a call, many calls a tick)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
 
 class Reference:
     """Latest two 100 Hz targets → a smooth 1 kHz reference (bounded extrapolation)."""
 
     def __init__(self, q0: np.ndarray, period_s: float = 0.01) -> None:
         self.period_s = period_s
-        self.prev = self.last = q0.copy()
-        self.t_last = 0.0
+        self.hold(q0, 0.0)
 
     def update(self, q: np.ndarray, t: float) -> None:
         self.prev, self.last, self.t_last = self.last, q.copy(), t
+        self.v = clip((self.last - self.prev) / self.period_s, -VELOCITY_LIM, VELOCITY_LIM)
 
     def hold(self, q: np.ndarray, t: float) -> None:
         """Stale input: stay where the arm is, no velocity."""
         self.prev = self.last = q.copy()
         self.t_last = t
+        self.v = np.zeros_like(self.last)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        v = (self.last - self.prev) / self.period_s
-        v = np.clip(v, -np.array(VELOCITY_LIMIT_RAD_S), VELOCITY_LIMIT_RAD_S)
         s = min(max(t - self.t_last, 0.0), self.period_s)
-        lo, hi = np.array(JOINT_RANGE_RAD).T
-        return np.clip(self.last + v * s, lo, hi), v
+        return clip(self.last + self.v * s, JOINT_LO, JOINT_HI), self.v
 
 
 def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, bias: np.ndarray,
@@ -67,30 +92,25 @@ def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndar
         tau = -KD * qd + bias
     else:
         tau = KP * (q_ref - q) + KD * (qd_ref - qd) + bias + FRICTION_NM * np.tanh(qd_ref / 0.05)
-    lim = np.array(TORQUE_LIMIT_NM, dtype=float)
-    clamped = np.abs(tau) > lim
-    return np.clip(tau, -lim, lim), clamped
+    clamped = np.abs(tau) > TORQUE_LIM
+    return clip(tau, -TORQUE_LIM, TORQUE_LIM), clamped
 
 
-def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jacobians: dict[str, np.ndarray],
-                tip_pos: dict[str, np.ndarray], centre: np.ndarray, bias: np.ndarray) -> np.ndarray:  # fmt: skip
-    """16 finger torques; `tip_jacobians[f]` is (3, 4): that tip's position Jacobian over its joints."""
+def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jac: np.ndarray,
+                tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray) -> np.ndarray:  # fmt: skip
+    """16 finger torques. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
+    four joints, fingers in FINGERS order; `tip_pos` is (4, 3)."""
     target = POSTURES.get(gesture, POSTURES["rest"])
-    active = ACTIVE.get(gesture, ())
-    # while a grasp force is commanded the active fingers are force-controlled: their posture
-    # spring is softened so that it shapes the hand without adding its own squeeze
-    kp = np.full(16, HAND_KP)
-    if force_n > 0:
-        for i, f in enumerate(FINGERS):
-            if f in active:
-                kp[4 * i + 1 : 4 * i + 4] = GRASP_KP
+    active = ACTIVE_MASK.get(gesture, NO_FINGER)
+    grasping = force_n > 0 and active.any()
+    kp = GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP
     tau = kp * (target - q) - HAND_KD * qd + bias
-    if force_n > 0 and active:
-        per_finger = force_n / len(active)
-        for i, f in enumerate(FINGERS):
-            if f in active:
-                L = centre - tip_pos[f]
-                n = np.linalg.norm(L)
-                if n > 1e-6:
-                    tau[4 * i : 4 * i + 4] += tip_jacobians[f].T @ (per_finger * L / n)
-    return np.clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)
+    if grasping:
+        L = centre - tip_pos
+        n = np.sqrt((L * L).sum(axis=1))
+        per_finger = force_n / active.sum()
+        # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
+        scale = np.where(n > 1e-6, per_finger * active / np.maximum(n, 1e-6), 0.0)
+        push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
+        tau += np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
+    return clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)

@@ -17,8 +17,7 @@ from common.clock import now_ns
 from common.messages import HandIntent, Header, JointTarget, RobotState
 from common.service import Service
 from services.robot.config import RobotConfig
-from services.robot.control import ACTIVE
-from services.robot.model import VELOCITY_LIMIT_RAD_S
+from services.robot.control import ACTIVE, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
 GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}
@@ -41,6 +40,7 @@ class RobotService(Service[RobotConfig]):
         self._applied_intent: HandIntent | None = None
         self._arm_applied_ns = self._hand_applied_ns = 0
         self.q_cmd = self.sim.q.copy()
+        self._max_step = VELOCITY_LIM * self.sim.dt  # the command's largest move in one tick
         self.force_cmd = 0.0
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"
@@ -96,8 +96,7 @@ class RobotService(Service[RobotConfig]):
             sim.reference.hold(sim.q, sim.time)
         # the commanded position never moves faster than the joint limits (smooth recovery)
         q_ref, _ = sim.reference.at(sim.time)
-        step = np.array(VELOCITY_LIMIT_RAD_S) * sim.dt
-        self.q_cmd = self.q_cmd + np.clip(q_ref - self.q_cmd, -step, step)
+        self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step, self._max_step)
         self._hand(intent, new_intent, now_ns)
         sim.step_to(self.q_cmd, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
         self._step_count += 1

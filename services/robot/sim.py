@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import mujoco
 import numpy as np
 
@@ -22,6 +24,7 @@ class RobotSim:
         self.hand_q = np.array([m.jnt_qposadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
         self.hand_v = np.array([m.jnt_dofadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
         self.tip_site = {f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_tip") for f in FINGERS}
+        self._tip_sites = np.array([self.tip_site[f] for f in FINGERS])
         self.tip_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_tip"): f for f in FINGERS}
         self.centre_site = {
             "power": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "grasp_centre"),
@@ -37,9 +40,11 @@ class RobotSim:
         self.reference = Reference(self.q.copy())
         self.time = 0.0
         self._jac = np.zeros((3, m.nv))
+        self._tip_jac = np.zeros((len(FINGERS), 3, 4))
         self._force6 = np.zeros(6)
         self.last_tau = np.zeros(7)
         self.last_clamped = np.zeros(7, bool)
+        self.physics_ns = 0
 
     @property
     def q(self) -> np.ndarray:
@@ -89,18 +94,20 @@ class RobotSim:
             q_ref, qd_ref = self.reference.last, np.zeros(7)
         tau, clamped = arm_torque(self.q, self.qd, q_ref, qd_ref, bias[self.arm_v])
         self.last_tau, self.last_clamped = tau, clamped
-        jac, pos = {}, {}
-        for i, f in enumerate(FINGERS):
-            mujoco.mj_jacSite(self.model, d, self._jac, None, self.tip_site[f])
-            jac[f] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]].copy()
-            pos[f] = d.site_xpos[self.tip_site[f]]
+        for i in range(len(FINGERS)):
+            mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
+            self._tip_jac[i] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]]
+        tip_pos = d.site_xpos[self._tip_sites]
         centre = d.site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
         hand = hand_torque(
-            self.finger_q, d.qvel[self.hand_v], gesture, force_n, jac, pos, centre, bias[self.hand_v]
-        )
+            self.finger_q, d.qvel[self.hand_v], gesture, force_n, self._tip_jac, tip_pos, centre,
+            bias[self.hand_v],
+        )  # fmt: skip
         d.ctrl[:7] = tau
         d.ctrl[7:] = hand
+        t0 = time.perf_counter_ns()
         mujoco.mj_step(self.model, d)
+        self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share of the tick (bench robot)
         self.time += self.dt
 
     def fingertip_forces(self) -> dict[str, float]:

@@ -13,7 +13,7 @@ from hypothesis.extra.numpy import arrays
 from services.hand_tracker.decoder import ChannelMonitor, IntentDecoder
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import BandPass, MovingAverage, features_of
-from services.hand_tracker.force import CompensatedLog, Logarithmic
+from services.hand_tracker.force import CompensatedLog, Logarithmic, SignChanges
 from services.hand_tracker.models import ForceModel, GestureModel, ModelError
 from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
 from services.hand_tracker.voting import MajorityVote
@@ -84,6 +84,21 @@ def models(tmp_path_factory):
     s = synthetic_session(seed=1)
     d = tmp_path_factory.mktemp("models")
     return fit_gesture(s).save(d / "gesture.json"), fit_force(s).save(d / "force.json")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sampled_from([0.0, 0.5, 1.0, 1.5, 2.0]), min_size=1, max_size=200), st.integers(2, 12))
+def test_the_incremental_zero_crossing_rate_equals_the_window_computed_afresh(xs, window):
+    """Plateaus (Δx = 0) are where an incremental count goes wrong; a coarse grid makes many."""
+    w = SignChanges(window)
+    for k, x in enumerate(xs):
+        w.push(x)
+        h = xs[max(0, k - window) : k + 1]
+        d = np.diff(h)
+        signs = np.sign(d[d != 0])
+        expected = float(np.mean(signs[1:] != signs[:-1])) if len(signs) > 1 else 0.0
+        assert w.zcr() == pytest.approx(expected), (k, h)
+        assert w.rising() == (h[-1] > h[0])
 
 
 @settings(max_examples=30, deadline=None)
