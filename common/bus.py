@@ -48,6 +48,10 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     faults: list[FaultSpec] = []  # injected on this process's publishers (common/faults.py)
     fault_seed: int = 0
     user: str = ""  # zenoh username; default: the service's name (the ACL's roles are by name)
+    # a stream that was flowing and then went quiet this long is declared again (0: never), with
+    # the wait doubling up to 30 s while it stays quiet. Seen after a router restart: one
+    # subscriber on a client never got its samples again while the others recovered.
+    resubscribe_after_s: float = 2.0
 
 
 def zenoh_config(cfg: BusConfig, service: str = "") -> zenoh.Config:
@@ -146,7 +150,17 @@ class Subscription(Generic[M]):
         self._trace = trace
         self.last_recv_ns: int | None = None
         self.latest: M | None = None
+        self.redeclared_ns = 0
+        self.quiet_redeclares = 0  # declared again since the last message (the backoff's exponent)
         self._z = bus.session.declare_subscriber(self.key, self._on_sample)
+
+    def redeclare(self, now: int) -> None:
+        """Undeclare and declare this subscriber again, so the router learns of it afresh."""
+        with contextlib.suppress(zenoh.ZError):
+            self._z.undeclare()
+        self._z = self._bus.session.declare_subscriber(self.key, self._on_sample)
+        self.redeclared_ns = now
+        self.quiet_redeclares += 1
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         # the hot path (every message of every stream): kept to as few Python steps as possible,
@@ -269,10 +283,35 @@ class Bus:
         *,
         queue_size: int = 1000,
         trace: bool = True,
+        sporadic: bool = False,
     ) -> Subscription[M]:
+        """`sporadic`: events rather than a flow (cues), never declared again for being quiet."""
         sub = Subscription(self, stream, msg_type, handler, queue_size, trace)
         self._declared.append(sub)
+        if not sporadic:
+            self._subscriptions.append(sub)
         return sub
+
+    def resubscribe_stale(self, now: int) -> int:
+        """Declare again every subscription that was receiving and has gone quiet (see
+        BusConfig.resubscribe_after_s); return how many. The service loop calls it twice a second."""
+        after_ns = self.config.resubscribe_after_s * 1e9
+        if after_ns <= 0:
+            return 0
+        n = 0
+        for sub in self._subscriptions:
+            if sub.last_recv_ns is None or now - sub.last_recv_ns < after_ns:
+                continue
+            if sub.last_recv_ns > sub.redeclared_ns:
+                sub.quiet_redeclares = 0  # it received since it was last declared again
+            wait_ns = min(after_ns * 2**sub.quiet_redeclares, 30e9)
+            if now - max(sub.redeclared_ns, sub.last_recv_ns) >= wait_ns:
+                sub.redeclare(now)
+                self.counters.add("resubscribed")
+                self.burst_log.warning(f"resubscribe:{sub.stream}",
+                                       f"{sub.stream} quiet for {(now - sub.last_recv_ns) / 1e9:.1f} s: declared its subscriber again")  # fmt: skip
+                n += 1
+        return n
 
     def subscribe_raw(self, key_expr: str, handler: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
         """Undecoded samples on any key expression (the recorder, the benchmark)."""

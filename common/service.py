@@ -127,6 +127,7 @@ class Runner:
             svc.step(now)
             if now >= next_health:
                 self._health.put(self.health())
+                svc.bus.resubscribe_stale(now)
                 next_health = now + HEALTH_PERIOD_NS
             self.loop.sleep()
         self._health.put(self.health(status="stopping"))

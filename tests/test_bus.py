@@ -116,3 +116,29 @@ def test_queryable_answers_json_and_reports_errors(pair):
     wait_until(lambda: b.ask("ctl/alpha/echo", {"x": 3}, timeout_s=1) == [{"echo": 3}], 10, "an answer")
     [answer] = b.ask("ctl/alpha/echo", {"y": 1}, timeout_s=2)
     assert "KeyError" in answer["error"]
+
+
+def test_a_stream_gone_quiet_is_declared_again_with_backoff_and_then_receives(pair):
+    a, b = pair
+    got: list[EmgBlock] = []
+    sub = b.subscribe("sensors/emg", EmgBlock, got.append)
+    never = b.subscribe("sensors/never", EmgBlock, got.append)  # nothing ever came: left alone
+    pub = a.publisher("sensors/emg")
+    wait_until(lambda: (pub.put(emg()), len(got) > 0)[1], 10, "routes to form")
+    after_ns = int(b.config.resubscribe_after_s * 1e9)
+    quiet_since = sub.last_recv_ns
+    assert b.resubscribe_stale(quiet_since + after_ns // 2) == 0  # not quiet long enough
+    assert b.resubscribe_stale(quiet_since + after_ns) == 1
+    assert b.counters.snapshot()["resubscribed"] == 1 and never.redeclared_ns == 0
+    # still quiet: the next try waits twice as long
+    assert b.resubscribe_stale(quiet_since + 2 * after_ns) == 0
+    assert b.resubscribe_stale(quiet_since + 3 * after_ns) == 1
+    # the subscriber declared again receives
+    n = len(got)
+    wait_until(lambda: (pub.put(emg()), len(got) > n)[1], 10, "samples on the new declaration")
+    time.sleep(0.2)
+    before = len(got)
+    pub.put(emg())
+    wait_until(lambda: len(got) == before + 1, 5, "exactly one delivery per sample (old one undeclared)")
+    time.sleep(0.2)
+    assert len(got) == before + 1

@@ -44,7 +44,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         self._pub = self.bus.publisher(keys.JOINT_TARGET)
         for seg in SEGMENTS:
             self.bus.subscribe(keys.imu(seg), ImuSample, self._on_imu)
-        self.bus.subscribe(keys.CUE, CalibrationCue, lambda cue: self._capture(cue.posture))
+        self.bus.subscribe(keys.CUE, CalibrationCue, lambda cue: self._capture(cue.posture), sporadic=True)
         self.bus.serve(keys.ctl(self.name, "calibrate"), self._ctl_calibrate)
         self.bus.serve(keys.ctl(self.name, "calibration"), lambda _r: self._calibration_report())
 

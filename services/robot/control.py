@@ -64,6 +64,32 @@ def clip(x: np.ndarray, lo: np.ndarray | float, hi: np.ndarray | float) -> np.nd
     return np.minimum(np.maximum(x, lo), hi)
 
 
+GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}  # commanded grasp force, clamped and flagged above
+# A finger whose measured contact force passes this share of the grasp limit backs off: a hand
+# that is knocked or slips can wedge a finger against the object, where the contact force no
+# longer follows the commanded one (seen at ~100 N under a 14 N command).
+CRUSH_SHARE = 0.5
+VELOCITY_SMOOTHING = 0.3  # of each new target's finite-difference velocity (noise → PD jitter)
+
+
+class CrushGuard:
+    """Per finger: halve its torques every update while its contact force is past the crush
+    level, recover by 0.1 an update once it is back under 80 % of it."""
+
+    def __init__(self, n_fingers: int) -> None:
+        self.scale = np.ones(n_fingers)
+        self.trips = 0
+
+    def update(self, gesture: str, tip_force_n: np.ndarray) -> bool:
+        """True when some finger is over its crush level now (the caller flags it)."""
+        level = CRUSH_SHARE * GRASP_LIMIT_N.get(gesture, GRASP_LIMIT_N["power"])
+        over = tip_force_n > level
+        self.trips += int(over.any() and (self.scale == 1.0).all())
+        self.scale = np.where(over, self.scale * 0.5, np.where(tip_force_n < 0.8 * level,
+                              np.minimum(self.scale + 0.1, 1.0), self.scale))  # fmt: skip
+        return bool(over.any())
+
+
 class Reference:
     """Latest two 100 Hz targets → a smooth 1 kHz reference (bounded extrapolation)."""
 
@@ -73,7 +99,8 @@ class Reference:
 
     def update(self, q: np.ndarray, t: float) -> None:
         self.prev, self.last, self.t_last = self.last, q.copy(), t
-        self.v = clip((self.last - self.prev) / self.period_s, -VELOCITY_LIM, VELOCITY_LIM)
+        v = clip((self.last - self.prev) / self.period_s, -VELOCITY_LIM, VELOCITY_LIM)
+        self.v = self.v + VELOCITY_SMOOTHING * (v - self.v)
 
     def hold(self, q: np.ndarray, t: float) -> None:
         """Stale input: stay where the arm is, no velocity."""
@@ -97,20 +124,27 @@ def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndar
 
 
 def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jac: np.ndarray,
-                tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray) -> np.ndarray:  # fmt: skip
+                tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray,
+                finger_scale: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """16 finger torques. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
-    four joints, fingers in FINGERS order; `tip_pos` is (4, 3)."""
+    four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `finger_scale` (4,) scales each
+    finger's posture spring and push (the crush guard), gravity compensation untouched."""
     target = POSTURES.get(gesture, POSTURES["rest"])
     active = ACTIVE_MASK.get(gesture, NO_FINGER)
     grasping = force_n > 0 and active.any()
     kp = GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP
-    tau = kp * (target - q) - HAND_KD * qd + bias
+    spring = kp * (target - q)
+    if finger_scale is not None:
+        spring = spring * np.repeat(finger_scale, 4)
+    tau = spring - HAND_KD * qd + bias
     if grasping:
         L = centre - tip_pos
         n = np.sqrt((L * L).sum(axis=1))
         per_finger = force_n / active.sum()
         # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
         scale = np.where(n > 1e-6, per_finger * active / np.maximum(n, 1e-6), 0.0)
+        if finger_scale is not None:
+            scale = scale * finger_scale
         push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
         tau += np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
     return clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)

@@ -17,10 +17,9 @@ from common.clock import now_ns
 from common.messages import HandIntent, Header, JointTarget, RobotState
 from common.service import Service
 from services.robot.config import RobotConfig
-from services.robot.control import ACTIVE, VELOCITY_LIM, clip
+from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
-GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}
 LIFT_MIN_M = 0.03
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 
@@ -161,6 +160,8 @@ class RobotService(Service[RobotConfig]):
         header = Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=now_ns)
         if sim.last_clamped.any():
             self._flags.add("torque_clamped")
+        if sim.crushing:
+            self._flags.add("contact_force_limited")
         self._pub.put(
             RobotState(
                 header=header,
@@ -190,4 +191,5 @@ class RobotService(Service[RobotConfig]):
     def gauges(self) -> dict[str, float]:
         wall_s = max((now_ns() - self._started_ns) / 1e9, 1e-9)
         return {**self.outcome, "desired_force_n": self.force_cmd, "sim_time_s": self.sim.time,
-                "sim_vs_wall": self.sim.time / wall_s}  # fmt: skip
+                "sim_vs_wall": self.sim.time / wall_s,
+                "crush_guard_trips": self.sim.crush_guard.trips}  # fmt: skip

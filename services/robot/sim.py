@@ -7,9 +7,11 @@ import time
 import mujoco
 import numpy as np
 
-from services.robot.control import Reference, arm_torque, hand_torque
+from services.robot.control import CrushGuard, Reference, arm_torque, hand_torque
 from services.robot.model import FINGERS
 from services.robot.scene import build_scene
+
+GUARD_EVERY_STEPS = 10  # the crush guard reads the contacts every 10 ms (they cost ~20 µs)
 
 
 class RobotSim:
@@ -45,6 +47,9 @@ class RobotSim:
         self.last_tau = np.zeros(7)
         self.last_clamped = np.zeros(7, bool)
         self.physics_ns = 0
+        self.crush_guard = CrushGuard(len(FINGERS))
+        self.crushing = False  # some finger is past its crush level (flagged in robot/state)
+        self._steps = 0
 
     @property
     def q(self) -> np.ndarray:
@@ -99,9 +104,13 @@ class RobotSim:
             self._tip_jac[i] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]]
         tip_pos = d.site_xpos[self._tip_sites]
         centre = d.site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        if self._steps % GUARD_EVERY_STEPS == 0:
+            tips = np.fromiter(self.fingertip_forces().values(), float, len(FINGERS))
+            self.crushing = self.crush_guard.update(gesture, tips)
+        self._steps += 1
         hand = hand_torque(
             self.finger_q, d.qvel[self.hand_v], gesture, force_n, self._tip_jac, tip_pos, centre,
-            bias[self.hand_v],
+            bias[self.hand_v], self.crush_guard.scale,
         )  # fmt: skip
         d.ctrl[:7] = tau
         d.ctrl[7:] = hand

@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from services.robot.control import Reference, arm_torque
-from services.robot.model import DH, TORQUE_LIMIT_NM, build
+from services.robot.control import POSTURES, Reference, arm_torque, hand_torque
+from services.robot.model import DH, FINGER_TORQUE_NM, TORQUE_LIMIT_NM, build
 from services.robot.sim import RobotSim
 
 
@@ -73,3 +73,28 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
         t += 0.001
     assert lifted > 0.05
     assert abs(sim.object_pos("cylinder")[2] - z0) < 0.01, "placed back on its pedestal"
+
+
+def test_a_finger_past_its_crush_level_backs_off_and_recovers_once_the_force_falls():
+    from services.robot.control import CRUSH_SHARE, GRASP_LIMIT_N, CrushGuard
+
+    level = CRUSH_SHARE * GRASP_LIMIT_N["power"]
+    guard = CrushGuard(4)
+    wedged = np.array([3.0, 3.0, 3.0, level + 5.0])  # the thumb wedged
+    assert guard.update("power", wedged) and guard.update("power", wedged)
+    assert guard.scale.tolist() == [1.0, 1.0, 1.0, 0.25] and guard.trips == 1
+    calm = np.array([3.0, 3.0, 3.0, 0.5 * level])
+    for _ in range(3):
+        assert not guard.update("power", calm)
+    assert guard.scale[3] == pytest.approx(0.55) and (guard.scale[:3] == 1.0).all()
+    for _ in range(10):
+        guard.update("power", calm)
+    assert (guard.scale == 1.0).all()
+    # the scale really reaches the finger's torques: a backed-off finger pushes less
+    q, qd, bias = POSTURES["power"] + 0.1, np.zeros(16), np.zeros(16)  # below the torque limits
+    jac = np.tile(np.eye(3, 4), (4, 1, 1))
+    tips, centre = np.zeros((4, 3)), np.array([0.0, 0.0, 0.05])
+    full = hand_torque(q, qd, "power", 1.0, jac, tips, centre, bias)
+    half = hand_torque(q, qd, "power", 1.0, jac, tips, centre, bias, np.array([1.0, 1.0, 1.0, 0.5]))
+    assert np.abs(full).max() < FINGER_TORQUE_NM
+    assert np.allclose(half[:12], full[:12]) and np.allclose(half[12:], 0.5 * full[12:])
