@@ -32,7 +32,7 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     models = trained_models
     events = tmp_path / "events.jsonl"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "common.cli", "up", "--duration", "48", "--json", "--no-progress", "--events", str(events),
+        [sys.executable, "-m", "common.cli", "up", "--duration", "60", "--json", "--no-progress", "--events", str(events),
          "--rig", "main", "--set", f'up.run_dir="{tmp_path / "run"}"',
          "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
          "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
@@ -71,9 +71,13 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
         os.kill(pid, signal.SIGKILL)
         t_arm = len(states)
         wait_until(lambda: any(s.arm_mode == "hold" for s in states[t_arm:]), 5, "arm holds")
+        # 30 s: a restart's imports (~2 s of CPU) on a saturated 2-core machine have left the
+        # acquisition >100 ms behind for ~15 s, so the tracker rightly held off on stale IMU data
+        t_kill_arm = time.monotonic()
         wait_until(
-            lambda: states[-1].arm_mode == "tracking", 20, "arm tracker restarted (calibration reloaded)"
+            lambda: states[-1].arm_mode == "tracking", 30, "arm tracker restarted (calibration reloaded)"
         )
+        print(f"\narm tracking resumed {time.monotonic() - t_kill_arm:.1f} s after the kill")
         after = states[t_arm:]
         qd = np.abs(np.array([s.joint_vel_rad_s for s in after])).max(axis=0)
         assert np.all(qd <= 1.2 * np.array(VELOCITY_LIMIT_RAD_S)), f"joint velocity spike on recovery: {qd}"
