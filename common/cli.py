@@ -307,7 +307,7 @@ def cmd_bench_loop(args: argparse.Namespace) -> int:
 def cmd_bench_robot(args: argparse.Namespace) -> int:
     from services.robot.bench import bench_robot
 
-    result = bench_robot(args.n)
+    result = bench_robot(args.n, args.target_noise_deg, args.seed)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -315,8 +315,13 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     print(f"step + control p50 {s['p50_us']:.0f} µs  p99 {s['p99_us']:.0f} µs  (real-time factor "
           f"{s['real_time_factor_p50']}; mujoco p50 {result['mujoco_step']['p50_us']:.0f} µs, "
           f"our control p50 {result['control_p50_us']:.0f} µs)")  # fmt: skip
+    peaks = result["grasp"]["peak_grasp_force_n"]
     for name, p in result["per_phase"].items():
-        print(f"  {name:<16} p50 {p['p50_us']:6.0f} µs  p99 {p['p99_us']:6.0f} µs  ({p['ticks']} ticks)")
+        print(f"  {name:<16} p50 {p['p50_us']:6.0f} µs  p99 {p['p99_us']:6.0f} µs  ({p['ticks']} ticks)"
+              f"  peak grasp force {peaks[name]:5.1f} N")  # fmt: skip
+    print(
+        f"lifted {result['grasp']['lifted_m'] * 100:.1f} cm, crush guard trips {result['grasp']['crush_guard_trips']}"
+    )
     return 0
 
 
@@ -606,6 +611,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench_loop)
     p = bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
     p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
+    p.add_argument("--target-noise-deg", type=float, default=0.0, help="white noise on each joint target")
+    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
     add_commands(sub)
