@@ -43,6 +43,7 @@ VELOCITY_LIM = np.array(VELOCITY_LIMIT_RAD_S, dtype=float)
 JOINT_LO, JOINT_HI = np.array(JOINT_RANGE_RAD, dtype=float).T.copy()
 ACTIVE_MASK = {g: np.array([f in active for f in FINGERS], float) for g, active in ACTIVE.items()}
 NO_FINGER = np.zeros(len(FINGERS))
+ONE_PER_FINGER = np.ones(len(FINGERS))
 
 
 def _posture_kp(gesture: str) -> np.ndarray:
@@ -125,7 +126,7 @@ def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndar
 
 def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jac: np.ndarray,
                 tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray,
-                finger_scale: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+                finger_scale: np.ndarray = ONE_PER_FINGER) -> np.ndarray:  # fmt: skip
     """16 finger torques. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
     four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `finger_scale` (4,) scales each
     finger's posture spring and push (the crush guard), gravity compensation untouched."""
@@ -133,18 +134,13 @@ def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip
     active = ACTIVE_MASK.get(gesture, NO_FINGER)
     grasping = force_n > 0 and active.any()
     kp = GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP
-    spring = kp * (target - q)
-    if finger_scale is not None:
-        spring = spring * np.repeat(finger_scale, 4)
-    tau = spring - HAND_KD * qd + bias
+    tau = kp * np.repeat(finger_scale, 4) * (target - q) - HAND_KD * qd + bias
     if grasping:
         L = centre - tip_pos
         n = np.sqrt((L * L).sum(axis=1))
         per_finger = force_n / active.sum()
         # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
-        scale = np.where(n > 1e-6, per_finger * active / np.maximum(n, 1e-6), 0.0)
-        if finger_scale is not None:
-            scale = scale * finger_scale
+        scale = np.where(n > 1e-6, per_finger * active * finger_scale / np.maximum(n, 1e-6), 0.0)
         push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
         tau += np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
     return clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)

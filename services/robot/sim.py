@@ -50,6 +50,8 @@ class RobotSim:
         self.crush_guard = CrushGuard(len(FINGERS))
         self.crushing = False  # some finger is past its crush level (flagged in robot/state)
         self._steps = 0
+        self._tips: dict[str, float] = {}
+        self._tips_step = -1
 
     @property
     def q(self) -> np.ndarray:
@@ -104,10 +106,6 @@ class RobotSim:
             self._tip_jac[i] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]]
         tip_pos = d.site_xpos[self._tip_sites]
         centre = d.site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
-        if self._steps % GUARD_EVERY_STEPS == 0:
-            tips = np.fromiter(self.fingertip_forces().values(), float, len(FINGERS))
-            self.crushing = self.crush_guard.update(gesture, tips)
-        self._steps += 1
         hand = hand_torque(
             self.finger_q, d.qvel[self.hand_v], gesture, force_n, self._tip_jac, tip_pos, centre,
             bias[self.hand_v], self.crush_guard.scale,
@@ -118,9 +116,19 @@ class RobotSim:
         mujoco.mj_step(self.model, d)
         self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share of the tick (bench robot)
         self.time += self.dt
+        self._steps += 1
+        if self._steps % GUARD_EVERY_STEPS == 0:  # the same reading robot/state publishes
+            tips = np.fromiter(self.fingertip_forces().values(), float, len(FINGERS))
+            self.crushing = self.crush_guard.update(gesture, tips)
 
     def fingertip_forces(self) -> dict[str, float]:
-        """Normal force of each fingertip's contacts with any object, newtons."""
+        """Normal force of each fingertip's contacts with any object, newtons (read once a step:
+        the crush guard and robot/state share it)."""
+        if self._tips_step != self._steps:
+            self._tips, self._tips_step = self._read_fingertip_forces(), self._steps
+        return dict(self._tips)
+
+    def _read_fingertip_forces(self) -> dict[str, float]:
         out = dict.fromkeys(FINGERS, 0.0)
         d = self.data
         for i in range(d.ncon):
