@@ -264,12 +264,15 @@ class Bus:
         self.burst_log.warning(f"reject:{reason}:{key}", f"rejected a message on {key} ({reason}): {error}")
 
     # -- streams -------------------------------------------------------------------------------
-    def publisher(self, stream: str, *, reliable: bool = True, express: bool = True) -> Publisher:
+    def publisher(self, stream: str, *, reliable: bool = True, express: bool | None = None) -> Publisher:
         """`reliable` blocks on congestion instead of dropping (DESIGN §5: control and recording).
 
         Best-effort (drop on congestion) is a per-stream choice for data where the newest sample
-        is all that matters; stalls then lose bursts of ~20 samples at 1 kHz.
+        is all that matters; stalls then lose bursts of ~20 samples at 1 kHz. `express` defaults
+        to the stream's place in keys.EXPRESS_STREAMS.
         """
+        if express is None:
+            express = stream in keys.EXPRESS_STREAMS
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
         z = self.session.declare_publisher(keys.key(self.rig, stream), congestion_control=cc, express=express)
         self._declared.append(z)

@@ -65,7 +65,7 @@ def echo_main(tcp_port: int, zenoh_endpoint: str) -> None:
             f"myolink/{RIG}/{PONG_RAW}", express=True, congestion_control=CC
         )
         bus.subscribe_raw(f"myolink/{RIG}/{PING_RAW}", lambda s: raw_pong.put(s.payload))
-        bus_pong = bus.publisher(PONG_BUS)
+        bus_pong = bus.publisher(PONG_BUS, express=True)
 
         def on_ping(msg: Probe) -> None:
             bus_pong.put(Probe(header=Header.derived_from(msg.header), payload=msg.payload))
@@ -134,7 +134,7 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
         bus.subscribe_raw(
             f"myolink/{RIG}/{PONG_RAW}", lambda s: raw_wait.set(int.from_bytes(s.payload.to_bytes()[:8]))
         )
-        bus_ping = bus.publisher(PING_BUS)
+        bus_ping = bus.publisher(PING_BUS, express=True)
         bus.subscribe(PONG_BUS, Probe, lambda m: bus_wait.set(m.header.origin[0].seq))
         payload = NDArray.from_numpy(block)
 

@@ -35,5 +35,8 @@ class AcquisitionConfig(ServiceConfig):
         "error"  # files: refuse or zero; live NaNs are always zeroed + flagged
     )
     publish_truth: bool = True
+    # synthetic source: undelivered data it keeps when the process is starved of CPU; older
+    # samples are skipped and counted, as a live amplifier's buffer would lose them (0: keep all)
+    max_backlog_ms: float = 200.0
     wait_for_subscriber_s: float = 5.0
     lsl: LslConfig = msgspec.field(default_factory=LslConfig)

@@ -16,7 +16,7 @@ from common.arm_model import N_JOINTS, segment_orientations
 from common.rotations import rx, ry, rz
 from services.acquisition.emg_model import EmgGenerator, EmgModelConfig
 from services.acquisition.imu_model import ImuArray, ImuModelConfig
-from services.acquisition.scenario import Scenario, Script, load_scenario
+from services.acquisition.scenario import Scenario, Script, ScriptState, load_scenario
 
 HOLD_SLOPE_N_S = 0.3  # |dF/dt| below this (and F > 1 N) counts as holding a constant force
 
@@ -90,21 +90,29 @@ class SyntheticOperator:
         holding = (force_now > 1.0) & (slope < HOLD_SLOPE_N_S)
         samples, activation = self.emg.generate(i0, gestures, lead_force, holding)
         self.emg_index += n
-        frames = []
         t_end = self.emg_index / fs
+        first = self.imu_index
         while self.imu_index / self.imu_rate_hz < t_end:
-            frames.append(self._imu_frame(self.imu_index, activation, i0))
             self.imu_index += 1
+        ks = np.arange(first, self.imu_index)
+        states = script.evaluate(ks / self.imu_rate_hz) if len(ks) else None  # one call for all frames
+        frames = [self._imu_frame(int(k), states, j, activation, i0) for j, k in enumerate(ks)]
         return samples, frames
 
-    def _imu_frame(self, k: int, activation: np.ndarray, i0: int) -> ImuFrame:
+    def skip(self, n: int) -> None:
+        """Jump n sEMG samples ahead without synthesising them (and the IMU frames within them):
+        what a live amplifier's bounded buffer loses when its reader falls behind."""
+        self.emg_index += n
+        while self.imu_index / self.imu_rate_hz < self.emg_index / self.emg_rate_hz:
+            self.imu_index += 1
+
+    def _imu_frame(self, k: int, states: ScriptState, row: int, activation: np.ndarray, i0: int) -> ImuFrame:
         tk = k / self.imu_rate_hz
-        st = self.script.evaluate(np.array([tk]))
         sigma = np.deg2rad(self.cfg.tremor_deg)
         self._tremor += 0.3 * (sigma * self._tremor_rng.standard_normal(N_JOINTS) - self._tremor)
-        q = st.q[0] + self._tremor
+        q = states.q[row] + self._tremor
         links = segment_orientations(self.torso(tk), q)
-        phase = self.script.scenario.phases[int(st.phase_index[0])]
+        phase = self.script.scenario.phases[int(states.phase_index[row])]
         j = round(tk * self.emg_rate_hz) - i0
         act = float(activation[min(max(j, 0), len(activation) - 1)])
         return ImuFrame(
@@ -113,7 +121,7 @@ class SyntheticOperator:
             sensors=self.imus.measure(tk, links),
             q_true=q,
             gesture=phase.gesture,
-            force_n=float(st.force_n[0]),
+            force_n=float(states.force_n[row]),
             activation=act,
             phase=phase.name,
             onset_s=self.script.onset_s(tk),

@@ -33,6 +33,7 @@ class AcquisitionService(Service[AcquisitionConfig]):
         self._lag_sum_ns = 0
         self._lag_max_ns = 0
         self._emg_blocks = 0
+        self._skipped = 0
 
     def _pub(self, stream: str) -> Publisher:
         pub = self._pubs.get(stream)
@@ -48,6 +49,11 @@ class AcquisitionService(Service[AcquisitionConfig]):
                 continue
             self._account(msg, now_ns)
             pub.put(msg)
+        skipped = getattr(self.source, "skipped", 0)
+        if skipped > self._skipped:
+            self.bus.counters.add("samples_skipped", skipped - self._skipped)
+            self.log.warning("starved of CPU: skipped %d samples to keep real time", skipped - self._skipped)
+            self._skipped = skipped
         if self.source.finished:
             self.log.info("source %s finished", self.source.name)
             self.finished = True

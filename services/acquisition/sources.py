@@ -6,6 +6,7 @@ ticks, so the achieved rate is exact however the loop is scheduled.
 
 from __future__ import annotations
 
+import collections
 from collections.abc import Iterator
 
 import numpy as np
@@ -38,7 +39,18 @@ def stamp_of(t0_ns: int, index: int, rate_hz: float) -> int:
     return t0_ns + round(index * 1e9 / rate_hz)
 
 
+GENERATE_AHEAD_S = 0.05  # synthesised this far ahead at once: numpy's per-call cost, amortised
+
+
 class SyntheticSource:
+    """The synthetic operator as a live device: each block leaves when its last sample is due.
+
+    Samples are synthesised GENERATE_AHEAD_S at a time (they depend on their index only, so
+    this changes no value) and handed out block by block. Like a live amplifier's bounded buffer,
+    the source keeps at most `max_backlog_ms` of undelivered data: a process starved of CPU for
+    longer skips ahead (counted as `samples_skipped`) instead of emitting stale data at a pace it
+    can never catch up with."""
+
     name = "synthetic"
 
     def __init__(self, cfg: AcquisitionConfig) -> None:
@@ -49,8 +61,14 @@ class SyntheticSource:
         self.op = SyntheticOperator(syn)
         self.fs = cfg.emg_rate_hz
         self.emitted = 0
+        self.skipped = 0
         self.finished = False
         self._cued: set[float] = set()
+        bs = cfg.block_size
+        self._chunk = bs * max(1, round(GENERATE_AHEAD_S * self.fs / bs))
+        self._samples = np.zeros((0, self.op.n_channels), np.float32)
+        self._frames: collections.deque = collections.deque()
+        self._max_backlog = int(cfg.max_backlog_ms * self.fs / 1e3) if cfg.max_backlog_ms > 0 else 0
 
     def start(self, t0_ns: int) -> None:
         self.t0_ns = t0_ns
@@ -68,11 +86,44 @@ class SyntheticSource:
                 CalibrationCue(header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name),
             )
 
+    def _take(self, n: int) -> tuple[np.ndarray, list]:
+        """The next n samples and the IMU frames that fall before their end."""
+        if len(self._samples) < n:
+            samples, frames = self.op.advance(self._chunk)
+            self._samples = np.concatenate([self._samples, samples])
+            self._frames.extend(frames)
+        block, self._samples = self._samples[:n], self._samples[n:]
+        end = self.emitted + n
+        per_frame = self.fs / self.op.imu_rate_hz
+        frames = []
+        while self._frames and self._frames[0].index * per_frame < end:
+            frames.append(self._frames.popleft())
+        return block, frames
+
+    def _skip_backlog(self, available: int) -> None:
+        behind = available - self.emitted
+        if not self._max_backlog or behind <= self._max_backlog:
+            return
+        bs = self.cfg.block_size
+        skip = (behind - bs) // bs * bs  # keep the newest block
+        buffered = len(self._samples)
+        if skip >= buffered:
+            self._samples = self._samples[:0]
+            self.op.skip(skip - buffered)
+        else:
+            self._samples = self._samples[skip:]
+        self.emitted += skip
+        self.skipped += skip
+        per_frame = self.fs / self.op.imu_rate_hz
+        while self._frames and self._frames[0].index * per_frame < self.emitted:
+            self._frames.popleft()
+
     def due(self, now_ns: int) -> Iterator[Out]:
         bs = self.cfg.block_size
         available = int((now_ns - self.t0_ns) * self.fs // 1e9) + 1
+        self._skip_backlog(available)
         while self.emitted + bs <= available:
-            samples, frames = self.op.advance(bs)
+            samples, frames = self._take(bs)
             last = self.emitted + bs - 1
             yield (
                 keys.EMG,

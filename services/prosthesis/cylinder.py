@@ -40,16 +40,22 @@ class Cylinders:
         self.tau = np.array([s.tau_s for s in specs])
         self.x = np.zeros(len(specs))
         self.v = np.zeros(len(specs))
+        self._per_dt: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def step(self, u: np.ndarray, dt_s: float) -> np.ndarray:
-        u = np.clip(u, 0.0, self.stroke)
+        gain, max_move = self._per_dt.get(dt_s) or self._constants(dt_s)
+        u = np.minimum(np.maximum(u, 0.0), self.stroke)
         error = u - self.x
-        move = error * (1.0 - np.exp(-dt_s / self.tau))
-        move = np.clip(move, -self.speed * dt_s, self.speed * dt_s)
-        move[np.abs(error) < self.deadband] = 0.0
-        self.x = np.clip(self.x + move, 0.0, self.stroke)
+        move = np.minimum(np.maximum(error * gain, -max_move), max_move)
+        move = np.where(np.abs(error) < self.deadband, 0.0, move)
+        self.x = np.minimum(np.maximum(self.x + move, 0.0), self.stroke)
         self.v = move / dt_s
         return self.x
+
+    def _constants(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The step's gain and speed limit for a time step, computed once (the plant steps at 1 kHz)."""
+        c = self._per_dt[dt_s] = (1.0 - np.exp(-dt_s / self.tau), self.speed * dt_s)
+        return c
 
     def reading(self) -> np.ndarray:
         """What the position sensor reports: the encoder's resolution."""

@@ -17,6 +17,8 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+OSQP_INFINITY = 1e30  # osqp's OSQP_INFTY: bounds beyond it are no bounds
+
 
 @dataclass(frozen=True)
 class MpcParams:
@@ -57,10 +59,19 @@ class CylinderMpc:
             np.hstack([speed, np.zeros((n_c, n_p))]),
         ]
         self._a_matrix = sp.csc_matrix(np.vstack(rows))
+        self._q = np.concatenate([np.zeros(n_c), np.full(n_p, p.overshoot_w0)])
+        self._lo = np.zeros(2 * n_c + 2 * n_p)
+        self._hi = np.concatenate([np.full(n_c, stroke_mm), np.full(2 * n_p, OSQP_INFINITY), np.zeros(n_c)])
+        self._q_free = 2 * p.q * gamma.T  # q_u = this @ free − 2·R_d·u_prev·(Δ's first column)
+        self._q_prev = 2 * p.r_delta * diff.T[:, 0]
         self._solver = osqp.OSQP()
         q0, lo, hi = self._vectors(0.0, 0.0, 0.0)
         self._solver.setup(big_p, q0, self._a_matrix, lo, hi, verbose=False, warm_starting=True,
                            polishing=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=4000)  # fmt: skip
+        # osqp.OSQP's update() and solve() wrap each call in checks and a results namespace
+        # that cost more than the solve itself here: the compiled solver is called directly
+        # (osqp is pinned; the MPC tests exercise this path)
+        self._core = self._solver._solver
         self.solve_times_s: collections.deque[float] = collections.deque(
             maxlen=200_000
         )  # bounded: a service runs for days
@@ -68,31 +79,31 @@ class CylinderMpc:
         self.failures = 0
 
     def _vectors(self, x0: float, x_d: float, u_prev: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        p = self.p
-        n_p, n_c = p.horizon, p.control_horizon
+        """The QP's linear cost and bounds for this step: the constant parts are kept, only the
+        slices that depend on (x0, x_d, u_prev) are written (100 Hz × five fingers)."""
+        n_p, n_c = self.p.horizon, self.p.control_horizon
         free = self.phi * x0 - x_d  # predicted error with u = 0
-        q_u = 2 * (p.q * self.gamma.T @ free) - 2 * p.r_delta * u_prev * self._diff.T[:, 0]
-        q = np.concatenate([q_u, np.full(n_p, p.overshoot_w0)])
-        inf = np.full(n_p, np.inf)
+        self._q[:n_c] = self._q_free @ free - u_prev * self._q_prev
         speed_mid = self._speed_phi * x0
-        lo = np.concatenate([np.zeros(n_c), self.phi * x0 - x_d, np.zeros(n_p), speed_mid - self.max_step])
-        hi = np.concatenate([np.full(n_c, self.stroke), inf, inf, speed_mid + self.max_step])
-        return q, lo, hi
+        self._lo[n_c : n_c + n_p] = free
+        self._lo[-n_c:] = speed_mid - self.max_step
+        self._hi[-n_c:] = speed_mid + self.max_step
+        return self._q, self._lo, self._hi
 
     def solve(self, x0: float, x_d: float, u_prev: float) -> float:
         """The first input of the optimal sequence (mm)."""
         start = time.perf_counter()
         x_d = min(max(x_d, 0.0), self.stroke)
         q, lo, hi = self._vectors(x0, x_d, u_prev)
-        self._solver.update(q=q, l=lo, u=hi)
-        result = self._solver.solve(raise_error=False)  # a failed solve falls back below
+        self._core.update_data_vec(q=q, l=lo, u=hi)
+        self._core.solve()  # a failed solve falls back below
         self.last_solve_s = time.perf_counter() - start
         self.solve_times_s.append(self.last_solve_s)
-        if result.info.status_val not in (1, 2):  # solved, solved inaccurate
+        if self._core.info.status_val not in (1, 2):  # solved, solved inaccurate
             self.failures += 1
             u = x0 + np.clip(x_d - x0, -self.max_step, self.max_step) / (1 - self.a)
         else:
-            u = float(result.x[0])
+            u = float(self._core.solution.x[0])
         # the solver's tolerance may leave u a hair outside its box: the box is a hard limit
         lo_u = max(0.0, x0 - self.max_step / (1 - self.a))
         hi_u = min(self.stroke, x0 + self.max_step / (1 - self.a))

@@ -79,7 +79,14 @@ class ProstheticHand:
             t = depth_table(g, obj)
             self._depth[f, :, : t.shape[1]] = t
             self._depth[f, :, t.shape[1] :] = t[:, -1:]
+        # each stroke step's depths and the slope to the next: one look-up interpolates them
+        self._depth_and_slope = np.stack([self._depth[:, :, :-1], np.diff(self._depth, axis=2)], axis=1)
+        self._depth_and_slope = np.ascontiguousarray(
+            self._depth_and_slope.transpose(0, 3, 1, 2)
+        )  # (n, x, 2, 3)
+        self._rows = np.arange(n)
         self._dip = np.array([g.has_dip for g in fingers])
+        self._dip_rows = np.flatnonzero(self._dip)
         self._pad = series_table(obj, PAD_N_MM)
         self._distal = series_table(obj, 1.0 / (1.0 / PAD_N_MM + 1.0 / DIP_SPRING_N_MM))
         self._rng = np.random.default_rng(seed)
@@ -95,30 +102,39 @@ class ProstheticHand:
         return len(self.fingers)
 
     def depth(self, x_mm: np.ndarray) -> np.ndarray:
-        pos = np.clip(x_mm, 0.0, None) / X_STEP_MM
+        pos = np.maximum(x_mm, 0.0) / X_STEP_MM
         i0 = np.minimum(pos.astype(int), self._depth.shape[2] - 2)
-        frac = (pos - i0)[:, None]
-        rows = np.arange(self.n_fingers)
-        return self._depth[rows, :, i0] * (1 - frac) + self._depth[rows, :, i0 + 1] * frac
+        table = self._depth_and_slope[self._rows, i0]  # (n, 2, 3): depth at i0, slope to i0 + 1
+        return table[:, 0] + table[:, 1] * (pos - i0)[:, None]
 
     def _physics(self, u: np.ndarray) -> None:
         x = self.cylinders.step(u, PHYSICS_DT_S)
         d = self.depth(x)
         elastic = np.interp(d, _GRID, self._pad, left=0.0)
-        elastic[self._dip, 2] = np.interp(d[self._dip, 2], _GRID, self._distal, left=0.0)
-        rate = (d - self._prev_depth) / PHYSICS_DT_S
+        dip = self._dip_rows
+        elastic[dip, 2] = np.interp(d[dip, 2], _GRID, self._distal, left=0.0)
+        rate = (d - self._prev_depth) * (1.0 / PHYSICS_DT_S)
         self._prev_depth = d
         o = self.obj
-        self._relax_state += PHYSICS_DT_S / o.relax_s * (elastic - self._relax_state)
+        self._relax_state += (PHYSICS_DT_S / o.relax_s) * (elastic - self._relax_state)
         f = elastic * (1.0 + o.impact_s_per_mm * rate) - o.relax * self._relax_state
         self.contact_n = np.where(d > 0, np.maximum(f, 0.0), 0.0)
         self.time_s += PHYSICS_DT_S
 
     def step(self, u_mm: np.ndarray, dt_s: float = CONTROL_DT_S) -> Readings:
         """Hold the commands for one control period, integrate at 1 kHz, return what sensors read."""
-        for _ in range(max(1, round(dt_s / PHYSICS_DT_S))):
-            self._physics(np.asarray(u_mm, dtype=float))
+        u = np.asarray(u_mm, dtype=float)
+        steps = max(1, round(dt_s / PHYSICS_DT_S))
+        if self._at_rest(u):  # an open hand commanded open: every step would leave it as it is
+            self.time_s += steps * PHYSICS_DT_S
+        else:
+            for _ in range(steps):
+                self._physics(u)
         return self.read()
+
+    def _at_rest(self, u: np.ndarray) -> bool:
+        return not (u.any() or self.cylinders.x.any() or self.contact_n.any() or self._relax_state.any()
+                    or self._prev_depth.any())  # fmt: skip
 
     def read(self) -> Readings:
         pressures = read_pressures(self.contact_n, self._rng, self._sensor, self.faults)

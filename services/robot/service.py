@@ -94,10 +94,10 @@ class RobotService(Service[RobotConfig]):
             # damping, and the arm would sink under the unmodelled weight of what it holds
             sim.reference.hold(sim.q, sim.time)
         # the commanded position never moves faster than the joint limits (smooth recovery)
-        q_ref, _ = sim.reference.at(sim.time)
+        q_ref, qd_ref = sim.reference.at(sim.time)
         self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step, self._max_step)
         self._hand(intent, new_intent, now_ns)
-        sim.step_to(self.q_cmd, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
+        sim.step_to(self.q_cmd, qd_ref, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
         self._step_count += 1
         if self._step_count % self._steps_per_state == 0:
             self._track_outcome()
@@ -137,7 +137,7 @@ class RobotService(Service[RobotConfig]):
             # never release or crush: keep the grip at no less than f_min
             wanted = max(self.force_cmd, c.f_min_n) if holding else 0.0
         dmax = c.force_rate_n_s * self.sim.dt
-        self.force_cmd += float(np.clip(wanted - self.force_cmd, -dmax, dmax))
+        self.force_cmd += min(max(wanted - self.force_cmd, -dmax), dmax)
 
     def _track_outcome(self) -> None:
         sim = self.sim

@@ -11,7 +11,16 @@ from services.robot.control import CrushGuard, Reference, arm_torque, hand_torqu
 from services.robot.model import FINGERS
 from services.robot.scene import build_scene
 
+NO_VELOCITY = np.zeros(7)
 GUARD_EVERY_STEPS = 10  # the crush guard reads the contacts every 10 ms (they cost ~20 µs)
+
+
+def _span(index: np.ndarray) -> slice:
+    """The slice that selects these consecutive indices (the model lays each group out in order)."""
+    lo = int(index[0])
+    if not np.array_equal(index, np.arange(lo, lo + len(index))):
+        raise ValueError(f"indices {index.tolist()} are not consecutive")
+    return slice(lo, lo + len(index))
 
 
 class RobotSim:
@@ -25,6 +34,14 @@ class RobotSim:
         self.arm_v = np.array([m.jnt_dofadr[jid(f"j{i}")] for i in range(1, 8)])
         self.hand_q = np.array([m.jnt_qposadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
         self.hand_v = np.array([m.jnt_dofadr[jid(f"{f}_j{k}")] for f in FINGERS for k in range(4)])
+        # the 1 kHz step reads MuJoCo's arrays through views taken once, by slice: each attribute
+        # access and index-array gather costs microseconds, dozens of them a tick
+        d = self.data
+        self._arm_qpos, self._arm_qvel = d.qpos[_span(self.arm_q)], d.qvel[_span(self.arm_v)]
+        self._hand_qpos, self._hand_qvel = d.qpos[_span(self.hand_q)], d.qvel[_span(self.hand_v)]
+        self._arm_bias, self._hand_bias = d.qfrc_bias[_span(self.arm_v)], d.qfrc_bias[_span(self.hand_v)]
+        self._finger_cols = [_span(self.hand_v[4 * i : 4 * i + 4]) for i in range(len(FINGERS))]
+        self._site_xpos, self._ctrl = d.site_xpos, d.ctrl
         self.tip_site = {f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_tip") for f in FINGERS}
         self._tip_sites = np.array([self.tip_site[f] for f in FINGERS])
         self.tip_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_tip"): f for f in FINGERS}
@@ -55,15 +72,15 @@ class RobotSim:
 
     @property
     def q(self) -> np.ndarray:
-        return self.data.qpos[self.arm_q]
+        return self._arm_qpos.copy()
 
     @property
     def qd(self) -> np.ndarray:
-        return self.data.qvel[self.arm_v]
+        return self._arm_qvel.copy()
 
     @property
     def finger_q(self) -> np.ndarray:
-        return self.data.qpos[self.hand_q]
+        return self._hand_qpos.copy()
 
     def object_pos(self, name: str) -> np.ndarray:
         return self.data.xpos[self.object_body[name]].copy()
@@ -89,29 +106,30 @@ class RobotSim:
         q_ref, qd_ref = self.reference.at(self.time)
         self._step(q_ref, qd_ref, gesture, force_n, hold)
 
-    def step_to(self, q_cmd: np.ndarray, gesture: str, force_n: float, hold: bool = False) -> None:
-        """One step towards an explicit (rate-limited) command, velocity from the reference."""
-        _, qd_ref = self.reference.at(self.time)
+    def step_to(
+        self, q_cmd: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float, hold: bool = False
+    ) -> None:
+        """One step towards an explicit (rate-limited) command with the reference's velocity."""
         self._step(q_cmd, qd_ref, gesture, force_n, hold)
 
     def _step(self, q_ref: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float, hold: bool) -> None:
         d = self.data
-        bias = d.qfrc_bias
         if hold:  # hold where the arm is and damp
-            q_ref, qd_ref = self.reference.last, np.zeros(7)
-        tau, clamped = arm_torque(self.q, self.qd, q_ref, qd_ref, bias[self.arm_v])
+            q_ref, qd_ref = self.reference.last, NO_VELOCITY
+        tau, clamped = arm_torque(self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias)
         self.last_tau, self.last_clamped = tau, clamped
-        for i in range(len(FINGERS)):
-            mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
-            self._tip_jac[i] = self._jac[:, self.hand_v[4 * i : 4 * i + 4]]
-        tip_pos = d.site_xpos[self._tip_sites]
-        centre = d.site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        grasping = force_n > 0
+        if grasping:  # the fingertip Jacobians and the grasp centre matter only for the push
+            for i, cols in enumerate(self._finger_cols):
+                mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
+                self._tip_jac[i] = self._jac[:, cols]
+        centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
         hand = hand_torque(
-            self.finger_q, d.qvel[self.hand_v], gesture, force_n, self._tip_jac, tip_pos, centre,
-            bias[self.hand_v], self.crush_guard.scale,
+            self._hand_qpos, self._hand_qvel, gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites],
+            centre, self._hand_bias, self.crush_guard.scale,
         )  # fmt: skip
-        d.ctrl[:7] = tau
-        d.ctrl[7:] = hand
+        self._ctrl[:7] = tau
+        self._ctrl[7:] = hand
         t0 = time.perf_counter_ns()
         mujoco.mj_step(self.model, d)
         self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share of the tick (bench robot)

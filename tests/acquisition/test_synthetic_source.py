@@ -1,0 +1,70 @@
+"""The synthetic source as a live device: blocks leave on time, and a starved reader skips ahead."""
+
+from __future__ import annotations
+
+from common import keys
+from common.messages import EmgBlock, ImuSample
+from services.acquisition.config import AcquisitionConfig
+from services.acquisition.sources import SyntheticSource
+
+T0 = 1_000_000_000
+MS = 1_000_000
+
+
+def collect(src: SyntheticSource, now_ns: int) -> tuple[list[EmgBlock], list[ImuSample]]:
+    blocks, imus = [], []
+    for stream, msg in src.due(now_ns):
+        if stream == keys.EMG:
+            blocks.append(msg)
+        elif stream == keys.imu("hand"):
+            imus.append(msg)
+    return blocks, imus
+
+
+def test_blocks_leave_when_due_contiguous_with_the_imu_frames_they_cover():
+    src = SyntheticSource(AcquisitionConfig())
+    src.start(T0)
+    blocks, imus = [], []
+    for ms in range(0, 1000, 5):  # a loop at 200 Hz, one second
+        b, i = collect(src, T0 + ms * MS)
+        blocks += b
+        imus += i
+        assert all(blk.header.stamp_ns <= T0 + ms * MS for blk in b)  # never ahead of its time
+    assert [b.first_index for b in blocks] == list(range(0, 1000, 5))[: len(blocks)]
+    assert len(blocks) == 199  # sample 999 is due at 999 ms: the last block leaves at 1000 ms
+    # each IMU frame (100 Hz) leaves with the block that covers its time
+    assert len(imus) == 100
+    assert [s.header.stamp_ns for s in imus] == [T0 + 10 * k * MS for k in range(100)]
+    assert src.skipped == 0
+
+
+def test_a_starved_reader_skips_to_the_newest_data_and_counts_it():
+    src = SyntheticSource(AcquisitionConfig(max_backlog_ms=200.0))
+    src.start(T0)
+    collect(src, T0 + 100 * MS)
+    before = src.emitted
+    blocks, imus = collect(src, T0 + 1100 * MS)  # a second without CPU
+    assert src.skipped > 0 and src.skipped % 5 == 0
+    assert blocks[0].first_index == before + src.skipped
+    assert [b.first_index for b in blocks] == list(range(blocks[0].first_index, src.emitted, 5))
+    assert len(blocks) == 1  # only the newest block is left
+    newest = blocks[-1].header.stamp_ns
+    assert T0 + 1100 * MS - newest < 5 * MS
+    # no IMU frame from the skipped span; the stream goes on at 100 Hz afterwards
+    assert all(s.header.stamp_ns >= T0 + 1090 * MS for s in imus)
+    skipped, resumed_at = src.skipped, src.emitted
+    more, imus = [], []
+    for ms in range(1105, 1305, 5):  # the reader keeps up again
+        b, i = collect(src, T0 + ms * MS)
+        more += b
+        imus += i
+    assert src.skipped == skipped
+    assert [b.first_index for b in more] == list(range(resumed_at, src.emitted, 5))
+    assert len(imus) == 20
+
+
+def test_no_backlog_limit_delivers_every_sample():
+    src = SyntheticSource(AcquisitionConfig(max_backlog_ms=0.0))
+    src.start(T0)
+    blocks, imus = collect(src, T0 + 1000 * MS)
+    assert src.skipped == 0 and len(blocks) == 200 and len(imus) == 100
