@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import msgspec
 import numpy as np
-from scipy import signal
+
+from common.iir import SosFilter, butter_sos
 
 GESTURE_INDEX = {"rest": 0, "power": 1, "pinch": 2, "open": 3}
 FORCE_MAX_N = {"power": 35.0, "pinch": 15.0}
@@ -66,10 +67,10 @@ class EmgGenerator:
         c = cfg.n_channels
         lo, hi = cfg.band_hz
         hi = min(hi, 0.45 * cfg.rate_hz)
-        self._sos = signal.butter(4, [lo, hi], btype="bandpass", fs=cfg.rate_hz, output="sos")
-        self._zi = np.zeros((self._sos.shape[0], 2, c))
+        sos = butter_sos(4, (lo, hi), cfg.rate_hz, "bandpass")
+        self._band = SosFilter(sos, c)
         # unit-RMS normalisation of the filtered noise
-        probe = signal.sosfilt(self._sos, np.random.default_rng(1).standard_normal(200_000))
+        probe = SosFilter(sos)(np.random.default_rng(1).standard_normal((200_000, 1)))[:, 0]
         self._noise_gain = 1.0 / float(np.std(probe[1000:]))
         self.patterns = spatial_patterns(c)
         mix = np.eye(c)
@@ -79,9 +80,10 @@ class EmgGenerator:
         self._mix = mix
         self._gains = 1.0 + cfg.channel_gain_spread * (rng.random(c) - 0.5) * 2
         self._mains_phase = rng.random(c) * 2 * np.pi
-        self._env_zi = np.zeros((1, 4))  # activation envelope filter state, per gesture
-        self.fatigue = 1.0
         self._alpha = 1.0 - np.exp(-1.0 / (cfg.activation_tau_s * cfg.rate_hz))
+        # first-order activation dynamics (a one-pole smoother), per gesture
+        self._envelope = SosFilter(np.array([[self._alpha, 0.0, 0.0, 1.0, self._alpha - 1.0, 0.0]]), 4)
+        self.fatigue = 1.0
 
     def target_activation(self, gesture: str, force_n: float) -> float:
         if gesture == "open":
@@ -106,9 +108,7 @@ class EmgGenerator:
         for i, g in enumerate(gestures):
             target[i, GESTURE_INDEX[g]] = self.target_activation(g, lead_force_n[i])
         # first-order activation dynamics, state carried across blocks
-        env, self._env_zi = signal.lfilter(
-            [self._alpha], [1.0, self._alpha - 1.0], target, axis=0, zi=self._env_zi
-        )
+        env = self._envelope(target)  # state carried across blocks
         fatigue = np.empty(n)
         f = self.fatigue
         for i in range(n):
@@ -120,7 +120,7 @@ class EmgGenerator:
         amp = env @ self.patterns
         act = env.max(axis=1)
         noise = self.rng.standard_normal((n, cfg.n_channels))
-        band, self._zi = signal.sosfilt(self._sos, noise, axis=0, zi=self._zi)
+        band = self._band(noise)
         muscle = amp * band * self._noise_gain * cfg.full_scale_mv
         x = muscle @ self._mix.T * self._gains
         t = (first_index + np.arange(n)) * dt

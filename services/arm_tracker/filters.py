@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
+
+from common.iir import SosFilter, butter_sos
 
 
 class LowPass:
@@ -14,18 +15,18 @@ class LowPass:
     name = "lowpass"
 
     def __init__(self, rate_hz: float, cutoff_hz: float = 10.0, n: int = 7) -> None:
-        self._sos = signal.butter(2, cutoff_hz, fs=rate_hz, output="sos")
-        self._zi: np.ndarray | None = None
+        self._filter = SosFilter(butter_sos(2, cutoff_hz, rate_hz), channels=n)
+        self._started = False
         self.n = n
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        if self._zi is None:  # start settled on the first value: no ramp from zero
-            self._zi = signal.sosfilt_zi(self._sos)[:, :, None] * x[None, None, :]
-        y, self._zi = signal.sosfilt(self._sos, x[None, :], axis=0, zi=self._zi)
-        return y[0]
+        if not self._started:  # start settled on the first value: no ramp from zero
+            self._filter.reset(steady_input=x)
+            self._started = True
+        return self._filter(x[None, :])[0]
 
     def reset(self) -> None:
-        self._zi = None
+        self._started = False
 
 
 class OneEuro:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy import signal
+
+from common.iir import SosFilter, butter_sos
 
 LOW_HZ = 15.0
 HIGH_FRACTION_OF_NYQUIST = 0.9
@@ -26,12 +27,11 @@ class BandPass:
 
     def __init__(self, rate_hz: float, n_channels: int, low_hz: float = LOW_HZ) -> None:
         high = HIGH_FRACTION_OF_NYQUIST * rate_hz / 2
-        self.sos = signal.butter(4, [low_hz, high], btype="bandpass", fs=rate_hz, output="sos")
-        self.zi = np.zeros((self.sos.shape[0], 2, n_channels))
+        self.sos = butter_sos(4, (low_hz, high), rate_hz, "bandpass")
+        self._filter = SosFilter(self.sos, n_channels)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        y, self.zi = signal.sosfilt(self.sos, np.asarray(x, dtype=np.float64), axis=0, zi=self.zi)
-        return y
+        return self._filter(x)
 
 
 class MovingAverage:
