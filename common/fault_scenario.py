@@ -29,8 +29,10 @@ class ProcessFault(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
 class Expect(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     grasped: bool | None = None
     dropped: bool | None = None
+    cube_dropped: bool | None = None
     min_lifted_m: float | None = None
     min_held_s: float | None = None
+    min_pinch_held_s: float | None = None  # the cube between index and thumb, both pressing
     max_force_rmse_n: float | None = None
     max_grasp_force_n: float | None = None  # measured contact force: never crushed
     max_commanded_force_n: float | None = None  # what the hand controller applied, after limits
@@ -81,11 +83,12 @@ def check(expect: Expect, summary: dict) -> dict[str, dict]:
         out[name] = {"expected": expected, "actual": actual, "ok": bool(ok)}
 
     outcome = summary.get("outcome", {})
-    for name in ("grasped", "dropped"):
+    for name in ("grasped", "dropped", "cube_dropped"):
         want = getattr(expect, name)
         if want is not None:
             add(name, want, outcome.get(name), outcome.get(name) == want)
     bounds = [("min_lifted_m", ("outcome", "lifted_m"), 1), ("min_held_s", ("outcome", "held_s"), 1),
+              ("min_pinch_held_s", ("outcome", "pinch_held_s"), 1),
               ("max_force_rmse_n", ("force", "rmse_n"), -1), ("max_grasp_force_n", ("force", "max_grasp_n"), -1),
               ("max_commanded_force_n", ("force", "max_desired_n"), -1),
               ("max_force_estimate_rmse_n", ("force", "desired_vs_truth_rmse_n"), -1),

@@ -28,7 +28,7 @@ POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring
     "open": np.array([0.0] * 12 + [0.0, -0.2, 0.0, 0.0]),  # thumb lifted clear of the object
     "rest": np.tile([0.0, 0.3, 0.3, 0.2], 4),
     "power": np.array([0.0, 1.3, 1.3, 1.0] * 3 + [0.0, 1.2, 1.0, 0.8]),
-    "pinch": np.array([0.0, 0.9, 0.8, 0.6, 0.0, 1.6, 1.6, 1.4, 0.0, 1.6, 1.6, 1.4, 0.0, 0.9, 0.8, 0.6]),
+    "pinch": np.array([-0.092, 0.293, 0.691, 0.848] + [0.0] * 8 + [-0.174, -0.2, 0.112, 0.401]),
 }
 ACTIVE = {"power": FINGERS, "pinch": ("index", "thumb"), "open": (), "rest": ()}
 HAND_KP, HAND_KD = 0.6, 0.02

@@ -50,7 +50,9 @@ def _finger(name: str, pos, quat, spread_axis: str) -> str:
     return f"""
 <body name="{name}_base" pos="{_f(pos)}" quat="{_f(quat)}">
   <joint name="{name}_j0" axis="{spread_axis}" range="-0.45 0.45" damping="0.05" armature="0.001"/>
-  <geom type="box" size="0.01 0.012 0.008" mass="0.02" rgba=".2 .2 .2 1"/>
+  <!-- flush with the palm's face: standing 8 mm proud of it, the bases and the thumb post made a
+       pocket that kept hold of a released cylinder and carried it off -->
+  <geom type="box" pos="0 0 -0.008" size="0.01 0.012 0.008" mass="0.02" rgba=".2 .2 .2 1"/>
   <body name="{name}_p" pos="0.012 0 0">
     <joint name="{name}_j1" axis="0 -1 0" range="-0.2 1.6" damping="0.05" armature="0.001"/>
     <geom type="capsule" fromto="0 0 0 {l1} 0 0" size="{r}" mass="0.04" rgba=".25 .25 .25 1"/>
@@ -82,7 +84,7 @@ def hand_xml() -> str:
   <geom type="box" pos="0.05 0 -0.012" size="0.05 0.048 0.012" mass="0.6" rgba=".3 .3 .35 1" friction="1.2 0.02 0.001"/>
   <geom type="box" pos="0.03 0 0.06" size="0.015 0.012 0.07" mass="0.1" rgba=".3 .3 .35 1"/>
   <site name="grasp_centre" pos="0.12 0 0.045" size="0.006"/>
-  <site name="pinch_centre" pos="0.16 0.032 0.03" size="0.006"/>
+  <site name="pinch_centre" pos="0.173 0.025 0.11" size="0.006"/>
   {fingers}
   {thumb}
 </body>"""

@@ -11,7 +11,7 @@ from services.robot.model import build, site_pose
 # the scenario's reach postures (deploy/scenarios/reach_grasp_lift.toml): palm vertical, fingers
 # level, so a standing object slides in between fingers and thumb when the hand comes down
 POWER_REACH = np.array([0.514, 0.315, -0.113, 1.158, -0.25, 0.002, -0.225])
-PINCH_REACH = np.array([0.915, 0.454, -0.115, 0.943, -0.318, -0.004, -0.348])
+PINCH_REACH = np.array([1.265, 0.454, -0.115, 0.943, -0.318, -0.004, -0.348])
 
 
 @dataclass
@@ -21,14 +21,25 @@ class GraspObject:
     size: tuple[float, ...]  # cylinder (radius, half height); box half sizes
     mass_kg: float
     centre: np.ndarray  # initial centre, world
+    yaw: float = 0.0  # about the world's vertical, rad
+    pedestal_half_m: float = 0.02
+
+
+def _facing_yaw(rotation: np.ndarray) -> float:
+    """The yaw that turns a box's faces square to a site's z axis (the pinch line) in the horizontal
+    plane: fingertips pressing on faces at an angle would push the cube sideways and turn it."""
+    z = rotation[:, 2]
+    return float(np.arctan2(z[1], z[0]))
 
 
 def place_objects() -> list[GraspObject]:
     power_c, _ = site_pose(POWER_REACH, "grasp_centre")
-    pinch_c, _ = site_pose(PINCH_REACH, "pinch_centre")
+    pinch_c, pinch_r = site_pose(PINCH_REACH, "pinch_centre")
     return [
-        GraspObject("cylinder", "cylinder", (0.033, 0.06), 0.4, power_c),
-        GraspObject("cube", "box", (0.012, 0.012, 0.012), 0.05, pinch_c),
+        # the power grasp draws the cylinder ~4 cm in against the palm, so it is set down that far
+        # from where it stood: on a narrower pedestal it was left on the edge and toppled off
+        GraspObject("cylinder", "cylinder", (0.033, 0.06), 0.4, power_c, pedestal_half_m=0.045),
+        GraspObject("cube", "box", (0.012, 0.012, 0.012), 0.05, pinch_c, _facing_yaw(pinch_r)),
     ]
 
 
@@ -41,11 +52,12 @@ def objects_xml(objects: list[GraspObject]) -> str:
         px, py = o.centre[0], o.centre[1]
         parts.append(
             f'<geom name="{o.name}_pedestal" type="box" pos="{px:.4f} {py:.4f} {0.70 + ped_h:.4f}" '
-            f'size="0.02 0.02 {ped_h:.4f}" rgba=".5 .5 .5 1"/>'
+            f'euler="0 0 {o.yaw:.4f}" size="{o.pedestal_half_m} {o.pedestal_half_m} {ped_h:.4f}" rgba=".5 .5 .5 1"/>'
         )
         size = " ".join(f"{v:.4f}" for v in o.size)
         parts.append(
-            f'<body name="{o.name}" pos="{px:.4f} {py:.4f} {o.centre[2]:.4f}"><freejoint name="{o.name}_free"/>'
+            f'<body name="{o.name}" pos="{px:.4f} {py:.4f} {o.centre[2]:.4f}" euler="0 0 {o.yaw:.4f}">'
+            f'<freejoint name="{o.name}_free"/>'
             f'<geom name="{o.name}" type="{o.kind}" size="{size}" mass="{o.mass_kg}" rgba=".2 .5 .9 1" '
             f'friction="1.2 0.02 0.001"/></body>'
         )

@@ -21,6 +21,7 @@ from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
 LIFT_MIN_M = 0.03
+PINCH_CONTACT_N = 0.2  # each of index and thumb, for the cube to count as pinched
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 
 
@@ -46,7 +47,8 @@ class RobotService(Service[RobotConfig]):
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
         self._step_count = 0
         self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
-        self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0}
+        self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0,
+                        "pinch_held_s": 0.0, "cube_dropped": 0.0}  # fmt: skip
         self._flags: set[str] = set()
         self._recovering_since = 0
         self._started_ns = now_ns()
@@ -152,6 +154,11 @@ class RobotService(Service[RobotConfig]):
             o["held_s"] += 1.0 / self.config.state_rate_hz
         if o["lifted_m"] > LIFT_MIN_M and lift < -0.01 and self.gesture == "power":
             o["dropped"] = 1.0
+        tips = sim.fingertip_forces()
+        if self.gesture == "pinch" and min(tips["index"], tips["thumb"]) > PINCH_CONTACT_N:
+            o["pinch_held_s"] += 1.0 / self.config.state_rate_hz
+        if float(sim.object_pos("cube")[2]) < self._z0["cube"] - 0.01:  # off its pedestal
+            o["cube_dropped"] = 1.0
 
     def _publish(self, now_ns: int) -> None:
         sim = self.sim

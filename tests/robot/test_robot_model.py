@@ -61,9 +61,10 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
     sim = RobotSim()
     sc = load_scenario("reach_grasp_lift")
     script = Script(sc, loop=False)
-    z0 = sim.object_pos("cylinder")[2]
+    start = sim.object_pos("cylinder")
+    z0 = start[2]
     lifted, t = 0.0, 0.0
-    end = script.starts[[p.name for p in sc.phases].index("release") + 1]
+    end = script.starts[[p.name for p in sc.phases].index("pinch_pre_reach") + 1]  # the hand is away
     while t < end:
         st = script.evaluate(np.array([t]))
         if round(t * 1000) % 10 == 0:
@@ -73,6 +74,43 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
         t += 0.001
     assert lifted > 0.05
     assert abs(sim.object_pos("cylinder")[2] - z0) < 0.01, "placed back on its pedestal"
+    # the grasp draws it in against the palm, so it comes down off-centre; it must still stand
+    # on its pedestal once the hand has gone (on a narrower one it toppled off as the hand withdrew)
+    cylinder = next(o for o in sim.objects if o.name == "cylinder")
+    assert np.abs(sim.object_pos("cylinder")[:2] - start[:2]).max() < cylinder.pedestal_half_m
+
+
+def test_the_hand_pinches_the_cube_between_index_and_thumb_and_leaves_it_on_its_pedestal():
+    """From above the cube (pinch_pre_reach) through reach, pinch, release and the swing to rest,
+    targets at 100 Hz."""
+    from services.acquisition.scenario import Script, load_scenario
+
+    sc = load_scenario("reach_grasp_lift")
+    names = [p.name for p in sc.phases]
+    script = Script(sc, loop=False)
+    sim = RobotSim()
+    t = script.starts[names.index("pinch_pre_reach")] + 2.0  # its move is done
+    q0 = script.evaluate(np.array([t])).q[0]
+    sim.data.qpos[sim.arm_q] = q0
+    mujoco.mj_forward(sim.model, sim.data)
+    sim.reference = Reference(q0)
+    cube0 = sim.object_pos("cube")
+    grasp_from = script.starts[names.index("pinch_grasp")] + 1.0
+    release_at = script.starts[names.index("pinch_release")]
+    pinched, moved = [], 0.0
+    while t < script.starts[names.index("rest")] + 2.5:
+        st = script.evaluate(np.array([t]))
+        if round(t * 1000) % 10 == 0:
+            sim.reference.update(st.q[0], sim.time)
+            if grasp_from <= t < release_at:
+                tips = sim.fingertip_forces()
+                pinched.append(min(tips["index"], tips["thumb"]) > 0.2)
+        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]))
+        moved = max(moved, float(np.linalg.norm(sim.object_pos("cube") - cube0)))
+        t += 0.001
+    assert np.mean(pinched) > 0.95, "index and thumb both press on the cube through the pinch"
+    assert moved < 0.02, f"the cube was pushed {moved * 100:.1f} cm"
+    assert abs(sim.object_pos("cube")[2] - cube0[2]) < 0.005, "left on its pedestal"
 
 
 def test_a_finger_past_its_crush_level_backs_off_and_recovers_once_the_force_falls():
