@@ -177,6 +177,7 @@ def cmd_up(args: argparse.Namespace) -> int:
             "lifted_m": robot.get("lifted_m", 0.0),
             "held_s": robot.get("held_s", 0.0),
             "dropped": bool(robot.get("dropped")),
+            "released_on_pedestal": bool(robot.get("released_on_pedestal")),
             "pinch_held_s": robot.get("pinch_held_s", 0.0),
             "cube_dropped": bool(robot.get("cube_dropped")),
         }
@@ -222,7 +223,7 @@ def print_up_summary(summary: dict) -> None:
     if summary.get("outcome"):
         o = summary["outcome"]
         print(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
-              f"dropped {o['dropped']}; cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
+              f"dropped {o['dropped']}, back on its pedestal {o['released_on_pedestal']}; cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
     if summary.get("tracking"):
         print(f"  joint tracking RMSE {summary['tracking']['joint_rmse_deg']['mean']:.2f}°")
     if summary.get("force"):

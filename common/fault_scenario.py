@@ -29,6 +29,7 @@ class ProcessFault(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
 class Expect(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     grasped: bool | None = None
     dropped: bool | None = None
+    released_on_pedestal: bool | None = None  # where the run ends: the cylinder stands there again
     cube_dropped: bool | None = None
     min_lifted_m: float | None = None
     min_held_s: float | None = None
@@ -83,7 +84,7 @@ def check(expect: Expect, summary: dict) -> dict[str, dict]:
         out[name] = {"expected": expected, "actual": actual, "ok": bool(ok)}
 
     outcome = summary.get("outcome", {})
-    for name in ("grasped", "dropped", "cube_dropped"):
+    for name in ("grasped", "dropped", "released_on_pedestal", "cube_dropped"):
         want = getattr(expect, name)
         if want is not None:
             add(name, want, outcome.get(name), outcome.get(name) == want)

@@ -48,7 +48,7 @@ class RobotService(Service[RobotConfig]):
         self._step_count = 0
         self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
         self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0,
-                        "pinch_held_s": 0.0, "cube_dropped": 0.0}  # fmt: skip
+                        "released_on_pedestal": 0.0, "pinch_held_s": 0.0, "cube_dropped": 0.0}  # fmt: skip
         self._flags: set[str] = set()
         self._recovering_since = 0
         self._started_ns = now_ns()
@@ -154,6 +154,8 @@ class RobotService(Service[RobotConfig]):
             o["held_s"] += 1.0 / self.config.state_rate_hz
         if o["lifted_m"] > LIFT_MIN_M and lift < -0.01 and self.gesture == "power":
             o["dropped"] = 1.0
+        if o["lifted_m"] > LIFT_MIN_M:  # a state, not a latch: knocked off later, it reads 0 again
+            o["released_on_pedestal"] = float(abs(lift) < 0.01 and contacts == 0)
         tips = sim.fingertip_forces()
         if self.gesture == "pinch" and min(tips["index"], tips["thumb"]) > PINCH_CONTACT_N:
             o["pinch_held_s"] += 1.0 / self.config.state_rate_hz
