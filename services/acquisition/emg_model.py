@@ -107,8 +107,7 @@ class EmgGenerator:
         target = np.zeros((n, 4))
         for i, g in enumerate(gestures):
             target[i, GESTURE_INDEX[g]] = self.target_activation(g, lead_force_n[i])
-        # first-order activation dynamics, state carried across blocks
-        env = self._envelope(target)  # state carried across blocks
+        env = self._envelope(target)  # first-order activation dynamics, state carried across blocks
         fatigue = np.empty(n)
         f = self.fatigue
         for i in range(n):

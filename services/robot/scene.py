@@ -8,10 +8,17 @@ import numpy as np
 
 from services.robot.model import build, site_pose
 
-# the scenario's reach postures (deploy/scenarios/reach_grasp_lift.toml): palm vertical, fingers
-# level, so a standing object slides in between fingers and thumb when the hand comes down
-POWER_REACH = np.array([0.514, 0.315, -0.113, 1.158, -0.25, 0.002, -0.225])
-PINCH_REACH = np.array([1.265, 0.454, -0.115, 0.943, -0.318, -0.004, -0.348])
+SCENARIO = "reach_grasp_lift"  # whose reach postures place the objects
+
+
+def reach_posture(phase: str) -> np.ndarray:
+    """A reach phase's arm posture, read from the scenario file (one copy of each posture): palm
+    vertical, fingers level, so a standing object slides in between fingers and thumb when the
+    hand comes down."""
+    from services.acquisition.scenario import load_scenario
+
+    ph = next(p for p in load_scenario(SCENARIO).phases if p.name == phase)
+    return np.array(ph.posture_rad)
 
 
 @dataclass
@@ -33,8 +40,8 @@ def _facing_yaw(rotation: np.ndarray) -> float:
 
 
 def place_objects() -> list[GraspObject]:
-    power_c, _ = site_pose(POWER_REACH, "grasp_centre")
-    pinch_c, pinch_r = site_pose(PINCH_REACH, "pinch_centre")
+    power_c, _ = site_pose(reach_posture("reach"), "grasp_centre")
+    pinch_c, pinch_r = site_pose(reach_posture("pinch_reach"), "pinch_centre")
     return [
         # the power grasp draws the cylinder ~4 cm in against the palm, so it is set down that far
         # from where it stood: on a narrower pedestal it was left on the edge and toppled off
