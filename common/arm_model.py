@@ -1,7 +1,7 @@
 """The 7-DOF arm convention shared by the synthetic operator and the arm tracker.
 
 Joints (radians): shoulder yaw-pitch-roll (q1..q3, ZYX), elbow flexion (q4, about the upper arm's
-y axis), wrist yaw-pitch-roll (q5..q7, ZYX). These are the K-Arm's joint variables (DESIGN §8 DH
+y axis), wrist yaw-pitch-roll (q5..q7, ZYX). These are the K-Arm's joint variables (docs/robot.md, the DH
 table, offsets excluded), so joint targets go to the robot unchanged.
 
 Segment chain: R_upper = R_torso · Rs(q1..q3), R_fore = R_upper · Ry(q4), R_hand = R_fore · Rw(q5..q7).
@@ -27,7 +27,10 @@ JOINT_LIMITS_RAD = np.array(
         [-1.0, 1.0],
     ]
 )
-# Calibration postures (DESIGN §8): known joint angles the operator holds for a few seconds.
+# K-Arm joint velocity limits (rad/s): the robot never commands faster; fault checks and the
+# run summary judge recorded joint speeds against them
+VELOCITY_LIMIT_RAD_S = (2.0, 2.0, 2.5, 2.5, 3.0, 3.0, 3.0)
+# Calibration postures: known joint angles the operator holds for a few seconds.
 # Chosen so that each joint group rotates about two different axes between postures, which is
 # what AX = XB needs to be solvable (two rotation pairs with non-parallel axes).
 CALIBRATION_POSTURES_RAD = np.array(

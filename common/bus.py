@@ -1,8 +1,9 @@
 """The typed bus over Eclipse Zenoh: the only place that opens sessions, encodes and decodes.
 
-A publisher numbers and stamps what it sends; a subscriber decodes against the stream's declared
-type, checks content, and counts and drops whatever is bad, so a malformed payload never reaches
-a handler and never crashes a service (DESIGN §5).
+Streams come from the stream table (common/streams.py). A publisher refuses a message of
+another type than its stream's, numbers and stamps what it sends; a subscriber decodes against
+the stream's type, checks content, and counts and drops whatever is bad, so a malformed payload
+never reaches a handler and never crashes a service (docs/architecture.md, "Bad input").
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from common.clock import now_ns
 from common.faults import FaultInjector, FaultSpec
 from common.health import BurstLog, Counters
 from common.messages import OPEN_HOP, BadMessage, CorruptFrame, Hop, Message, Origin, encode, unframe
+from common.streams import Stream
 
 log = logging.getLogger("myolink.bus")
 M = TypeVar("M", bound=Message)
@@ -34,7 +36,7 @@ DEFAULT_MAX_FUTURE_NS = 200_000_000  # a stamp more than 200 ms ahead of our clo
 
 
 class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
-    """How a service joins the zenoh network (DESIGN §5: explicit endpoints, no multicast)."""
+    """How a service joins the zenoh network (explicit endpoints, no multicast)."""
 
     mode: Literal["peer", "client", "router"] = "peer"
     listen: list[str] = msgspec.field(default_factory=lambda: ["tcp/127.0.0.1:0"])
@@ -80,9 +82,10 @@ def zenoh_config(cfg: BusConfig, service: str = "") -> zenoh.Config:
 class Publisher(Generic[M]):
     """Publishes one stream; numbers messages, closes the sender's hop and seeds the origin."""
 
-    def __init__(self, bus: Bus, stream: str, z: zenoh.Publisher) -> None:
-        self.stream = stream
-        self.key = keys.key(bus.rig, stream)
+    def __init__(self, bus: Bus, stream: Stream[M], z: zenoh.Publisher) -> None:
+        self.stream = stream.name
+        self.type = stream.type
+        self.key = keys.key(bus.rig, stream.name)
         self._bus = bus
         self._z = z
         self._seq = 0
@@ -90,6 +93,8 @@ class Publisher(Generic[M]):
         self._service = bus.service
 
     def put(self, msg: M) -> None:
+        if not isinstance(msg, self.type):  # caught here, not as `rejected.decode` far away
+            raise TypeError(f"{self.stream} carries {self.type.__name__}, not {type(msg).__name__}")
         h = msg.header
         seq = h.seq = self._seq
         self._seq = seq + 1
@@ -133,15 +138,15 @@ class Subscription(Generic[M]):
     def __init__(
         self,
         bus: Bus,
-        stream: str,
-        msg_type: type[M],
+        stream: Stream[M],
         handler: Callable[[M], None] | None,
         queue_size: int,
         trace: bool,
     ) -> None:
-        self.stream = stream
-        self.key = keys.key(bus.rig, stream)
+        self.stream = stream.name
+        self.key = keys.key(bus.rig, stream.name)
         self._bus = bus
+        msg_type = stream.type
         self._decode = msgspec.msgpack.Decoder(msg_type).decode
         self._counts = bus.counters.values
         self._check = msg_type.check if msg_type.check is not Message.check else None
@@ -228,6 +233,7 @@ class Bus:
         self.service = keys.check_chunk(service, "service")
         self.counters = Counters()
         self.burst_log = BurstLog(log)
+        self.clock = now_ns  # a service reads time here, so a test's fake bus can move it
         self._subscriptions: list[Subscription] = []
         self._declared: list[Any] = []
         self._lock = threading.Lock()
@@ -264,32 +270,37 @@ class Bus:
         self.burst_log.warning(f"reject:{reason}:{key}", f"rejected a message on {key} ({reason}): {error}")
 
     # -- streams -------------------------------------------------------------------------------
-    def publisher(self, stream: str, *, reliable: bool = True, express: bool | None = None) -> Publisher:
-        """`reliable` blocks on congestion instead of dropping (DESIGN §5: control and recording).
+    def publisher(
+        self, stream: Stream[M], *, reliable: bool = True, express: bool | None = None
+    ) -> Publisher[M]:
+        """`reliable` blocks on congestion instead of dropping (control and recording).
 
         Best-effort (drop on congestion) is a per-stream choice for data where the newest sample
         is all that matters; stalls then lose bursts of ~20 samples at 1 kHz. `express` defaults
-        to the stream's place in keys.EXPRESS_STREAMS.
+        to the stream table's choice.
         """
+        if stream.is_family:
+            raise ValueError(f"publish to one member of {stream.name}: stream.at(name)")
         if express is None:
-            express = stream in keys.EXPRESS_STREAMS
+            express = stream.express
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
-        z = self.session.declare_publisher(keys.key(self.rig, stream), congestion_control=cc, express=express)
+        key = keys.key(self.rig, stream.name)
+        z = self.session.declare_publisher(key, congestion_control=cc, express=express)
         self._declared.append(z)
         return Publisher(self, stream, z)
 
     def subscribe(
         self,
-        stream: str,
-        msg_type: type[M],
+        stream: Stream[M],
         handler: Callable[[M], None] | None = None,
         *,
         queue_size: int = 1000,
         trace: bool = True,
         sporadic: bool = False,
     ) -> Subscription[M]:
-        """`sporadic`: events rather than a flow (cues), never declared again for being quiet."""
-        sub = Subscription(self, stream, msg_type, handler, queue_size, trace)
+        """A family (`sensors/imu/*`) subscribes to every member. `sporadic`: events rather than a
+        flow (cues), never declared again for being quiet."""
+        sub = Subscription(self, stream, handler, queue_size, trace)
         self._declared.append(sub)
         if not sporadic:
             self._subscriptions.append(sub)
@@ -323,9 +334,9 @@ class Bus:
         return z
 
     # -- control ---------------------------------------------------------------------------------
-    def serve(self, stream: str, handler: Callable[[dict], dict]) -> None:
-        """A queryable on `stream` taking and answering JSON (ctl/<service>/<verb>)."""
-        key = keys.key(self.rig, stream)
+    def answer(self, verb: str, handler: Callable[[dict], dict]) -> None:
+        """This service's control endpoint `ctl/<service>/<verb>`, taking and answering JSON."""
+        key = keys.key(self.rig, keys.ctl(self.service, verb))
 
         def on_query(query: zenoh.Query) -> None:
             try:
@@ -339,12 +350,12 @@ class Bus:
 
         self._declared.append(self.session.declare_queryable(key, on_query))
 
-    def ask(self, stream: str, request: dict | None = None, timeout_s: float = 5.0) -> list[dict]:
-        """Query a ctl endpoint; each answering service gives one dict (errors as {'error': ...})."""
+    def ask(self, service: str, verb: str, request: dict | None = None, timeout_s: float = 5.0) -> list[dict]:
+        """Ask `ctl/<service>/<verb>` (service may be `*`); each answering service gives one dict
+        (errors as {'error': ...})."""
         answers = []
-        replies = self.session.get(
-            keys.key(self.rig, stream), payload=json.dumps(request or {}), timeout=timeout_s
-        )
+        key = keys.key(self.rig, keys.ctl(service, verb) if service != "*" else f"ctl/*/{verb}")
+        replies = self.session.get(key, payload=json.dumps(request or {}), timeout=timeout_s)
         for reply in replies:
             if reply.ok is not None:
                 answers.append(json.loads(reply.ok.payload.to_bytes()))

@@ -1,7 +1,9 @@
-"""The `myolink` command. Every subcommand shares the zenoh flags of zenoh-python's examples.
+"""The `myolink` command: the backbone's verbs, and the verbs each service ships.
 
-Heavy modules (scipy, matplotlib, mujoco, torch) are imported inside the subcommand that needs
-them, so `myolink --help` stays fast.
+Every subcommand shares the zenoh flags of zenoh-python's examples. A service's own verbs (eval,
+bench, train, render, ...) live in its `cli.py`, found through the registry (common/registry.py):
+this module imports no service. Heavy modules (scipy, matplotlib, mujoco, torch) are imported
+inside the subcommand that needs them, so `myolink --help` stays fast.
 """
 
 from __future__ import annotations
@@ -13,12 +15,11 @@ import logging
 import sys
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
-from common.config import ConfigError, load_tree
+from common.config import DEFAULT_SYSTEM_CONFIG, ConfigError, fill_run_dir, load_tree
 from common.errors import UserError
-
-DEFAULT_SYSTEM_CONFIG = Path(__file__).resolve().parent.parent / "deploy" / "embedded.toml"
 
 
 def add_bus_flags(p: argparse.ArgumentParser) -> None:
@@ -50,7 +51,8 @@ def overrides_from(args: argparse.Namespace) -> list[str]:
 
 
 def tree_from(args: argparse.Namespace, extra: list[str] = ()) -> dict:
-    return load_tree(args.config, [*overrides_from(args), *extra])
+    """The merged config: --config (default: the built-in embedded system), then --set."""
+    return load_tree(args.config or DEFAULT_SYSTEM_CONFIG, [*overrides_from(args), *extra])
 
 
 def stop_after(seconds: float) -> None:
@@ -64,22 +66,20 @@ def stop_after(seconds: float) -> None:
 
 # -- subcommands -------------------------------------------------------------------------------------
 def cmd_run(args: argparse.Namespace) -> int:
-    import services
+    from common.registry import load_service
     from common.service import run_service
 
-    cls = services.load(args.service)
-    tree = tree_from(args)
+    cls = load_service(args.service)
+    tree = fill_run_dir(tree_from(args))
     stop_after(args.duration)
-    run_service(cls, tree, source=args.config or "defaults")
+    run_service(cls, tree, source=args.config or DEFAULT_SYSTEM_CONFIG)
     return 0
 
 
-def cmd_record(args: argparse.Namespace) -> int:
-    extra = [f'recorder.out="{args.out}"'] if args.out else []
-    if args.key:
-        extra.append(f'recorder.key_expr="{args.key}"')
-    args.service = "recorder"
-    args.set = [*args.set, *extra]
+def run_as(args: argparse.Namespace, service: str, overrides: list[str]) -> int:
+    """`myolink run SERVICE` with a verb's own overrides (record, replay, view)."""
+    args.service = service
+    args.set = [*args.set, *overrides]
     return cmd_run(args)
 
 
@@ -117,29 +117,11 @@ def cmd_netem_proxy(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_view(args: argparse.Namespace) -> int:
-    if args.port is not None:
-        args.set = [*args.set, f"view.port={args.port}"]
-    if args.host:
-        args.set = [*args.set, f'view.host="{args.host}"']
-    args.service = "view"
-    return cmd_run(args)
-
-
-def cmd_replay(args: argparse.Namespace) -> int:
-    args.set = [*args.set, f"replay.file={json.dumps(args.file)}", f"replay.speed={args.speed}"]
-    if args.loop:
-        args.set.append("replay.loop=true")
-    if args.no_restamp:
-        args.set.append("replay.restamp=false")
-    args.service = "replay"
-    return cmd_run(args)
-
-
 def cmd_up(args: argparse.Namespace) -> int:
+    from common.registry import command_modules
     from common.supervisor import run_up
 
-    config = args.config or str(DEFAULT_SYSTEM_CONFIG)
+    config = args.config or DEFAULT_SYSTEM_CONFIG
     args.config = config
     overrides = overrides_from(args)
     if args.services:
@@ -170,23 +152,9 @@ def cmd_up(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         process_faults=scenario.process if scenario else [],
     )
-    if "robot" in summary["services"]:
-        robot = summary["services"]["robot"]["gauges"]
-        summary["outcome"] = {
-            "grasped": bool(robot.get("grasped")),
-            "lifted_m": robot.get("lifted_m", 0.0),
-            "held_s": robot.get("held_s", 0.0),
-            "dropped": bool(robot.get("dropped")),
-            "released_on_pedestal": bool(robot.get("released_on_pedestal")),
-            "pinch_held_s": robot.get("pinch_held_s", 0.0),
-            "cube_dropped": bool(robot.get("cube_dropped")),
-        }
-    if summary.get("recording"):  # on a multi-host run, the host with the recorder reports the rest
-        from services.prosthesis.report import prosthesis_report
-        from services.robot.report import task_report
-
-        summary.update(task_report(summary["recording"]))
-        summary.update(prosthesis_report(summary["recording"]))
+    for module in command_modules().values():  # each service's own figures
+        if hasattr(module, "report"):
+            summary.update(module.report(summary))
     if scenario is not None:
         from common.fault_scenario import check
 
@@ -220,26 +188,11 @@ def print_up_summary(summary: dict) -> None:
             f"  received {c.get('received', 0):>8}  rejected {sum(v for k, v in c.items() if k.startswith('rejected')):>5}"
             f"  overruns {c.get('overruns', 0)}"
         )
-    if summary.get("outcome"):
-        o = summary["outcome"]
-        print(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
-              f"dropped {o['dropped']}, back on its pedestal {o['released_on_pedestal']}; cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
-    if summary.get("tracking"):
-        print(f"  joint tracking RMSE {summary['tracking']['joint_rmse_deg']['mean']:.2f}°")
-    if summary.get("force"):
-        print(
-            f"  grasp force RMSE {summary['force']['rmse_n']:.2f} N (desired vs true {summary['force']['desired_vs_truth_rmse_n']:.2f} N)"
-        )
-    for mode, f in summary.get("prosthesis", {}).get("force_tracking", {}).items():
-        print(
-            f"  prosthesis ({mode}): finger force RMSE {f['rmse_n']:.2f} N over {f['samples']} finger-samples in contact"
-        )
-    lat = summary.get("latency", {})
-    if lat.get("end_to_end_ms", {}).get("n"):
-        e, m = lat["end_to_end_ms"], lat["motion_to_joint_ms"]
-        print(
-            f"  latency: sEMG → finger p50 {e['p50']:.1f} ms (p99 {e['p99']:.1f}), IMU → joint p50 {m.get('p50', 0):.1f} ms"
-        )
+    from common.registry import command_modules
+
+    for module in command_modules().values():
+        for line in module.summary_lines(summary) if hasattr(module, "summary_lines") else []:
+            print(line)
     if summary.get("recording"):
         print(f"  recording: {summary['recording']}  (myolink latency {summary['recording']})")
     for name, e in summary.get("expectations", {}).items():
@@ -307,108 +260,21 @@ def cmd_bench_loop(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench_robot(args: argparse.Namespace) -> int:
-    from services.robot.bench import bench_robot
-
-    result = bench_robot(args.n, args.target_noise_deg, args.seed)
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return 0
-    s = result["step_plus_control"]
-    print(f"step + control p50 {s['p50_us']:.0f} µs  p99 {s['p99_us']:.0f} µs  (real-time factor "
-          f"{s['real_time_factor_p50']}; mujoco p50 {result['mujoco_step']['p50_us']:.0f} µs, "
-          f"our control p50 {result['control_p50_us']:.0f} µs)")  # fmt: skip
-    peaks = result["grasp"]["peak_grasp_force_n"]
-    for name, p in result["per_phase"].items():
-        print(f"  {name:<16} p50 {p['p50_us']:6.0f} µs  p99 {p['p99_us']:6.0f} µs  ({p['ticks']} ticks)"
-              f"  peak grasp force {peaks[name]:5.1f} N")  # fmt: skip
-    print(
-        f"lifted {result['grasp']['lifted_m'] * 100:.1f} cm, crush guard trips {result['grasp']['crush_guard_trips']}"
-    )
-    return 0
-
-
-def cmd_render(args: argparse.Namespace) -> int:
-    from services.robot.render import render_recording
-
-    out = args.out or str(Path(args.file).with_suffix("")) + "_frames"
-    frames = render_recording(args.file, out, every_s=args.every)
-    print(f"wrote {len(frames)} frames to {out}")
-    return 0
-
-
 def cmd_ctl(args: argparse.Namespace) -> int:
-    from common import keys
     from common.bus import Bus, BusConfig
     from common.config import section
 
     tree = tree_from(args)
     request = json.loads(args.request) if args.request else {}
     with Bus(section(tree, "bus", BusConfig), rig=str(tree.get("rig", "default")), service="ctl") as bus:
-        answers = bus.ask(keys.ctl(args.service, args.verb), request, timeout_s=args.timeout)
+        answers = bus.ask(args.service, args.verb, request, timeout_s=args.timeout)
     print(json.dumps(answers, indent=2))
     return 0 if answers and not any("error" in a for a in answers) else 1
-
-
-def cmd_data_import(args: argparse.Namespace) -> int:
-    from services.acquisition.importers import import_dataset
-
-    try:
-        files = import_dataset(args.src, args.dest, args.kind)
-    except ValueError as e:
-        raise UserError(str(e)) from None
-    print(f"wrote {len(files)} recordings to {args.dest}")
-    return 0
-
-
-def cmd_eval_arm(args: argparse.Namespace) -> int:
-    from services.arm_tracker.evaluate import evaluate_arm, plot_tracking
-
-    result, traces = evaluate_arm(seconds=args.seconds, seed=args.seed)
-    out = Path(args.out)
-    result["plot"] = str(plot_tracking(traces, out.with_suffix(".png")))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        print(f"calibration error (max over sensors): {result['calib_error_deg']['max']:.3f}°")
-        for name, f in result["filters"].items():
-            print(
-                f"  {name:<9} joint RMSE mean {f['joint_rmse_deg']['mean']:.2f}°   delay {f['delay_ms']:.1f} ms"
-            )
-        print(f"  plot: {result['plot']}")
-    return 0
-
-
-def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
-    from services.prosthesis.evaluate import evaluate_prosthesis, plot_trials
-
-    objects = args.objects.split(",") if args.objects else None
-    result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, objects=objects)
-    out = Path(args.out)
-    result["plot"] = plot_trials(traces, str(out.with_suffix(".png")))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return 0
-    print(f"{'object':<18} {'mode':<11} {'constant RMSE (paper)':>22} {'varying RMSE (paper)':>22}")
-    for o, modes in result["paper_rmse_comparison"].items():
-        for m, cells in modes.items():
-            c, v = cells["constant"], cells["varying"]
-            print(
-                f"{o:<18} {m:<11} {c['ours']:>12.3f} ({c['paper']:.2f}) {v['ours']:>13.3f} ({v['paper']:.2f})"
-            )
-    ms = result["mpc_solve_ms"]
-    print(f"MPC solve p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms; plot: {result['plot']}")
-    return 0
 
 
 def cmd_health(args: argparse.Namespace) -> int:
     """Exit 0 when the network takes our credentials (and SERVICE answers its status): for
     container healthchecks. It authenticates as SERVICE itself, or as `ctl` without one."""
-    from common import keys
     from common.bus import Bus, BusConfig
     from common.config import section
 
@@ -419,7 +285,7 @@ def cmd_health(args: argparse.Namespace) -> int:
         if not args.service:
             print("connected")
             return 0
-        answers = bus.ask(keys.ctl(args.service, "status"), timeout_s=args.timeout)
+        answers = bus.ask(args.service, "status", timeout_s=args.timeout)
     status = answers[0].get("status", "error") if answers else "no answer"
     print(status)
     return 0 if status in ("ok", "degraded") else 1
@@ -456,23 +322,69 @@ def cmd_security_acl(args: argparse.Namespace) -> int:
 
 
 def cmd_services(_args: argparse.Namespace) -> int:
-    import services
+    from common.registry import service_names
 
-    for name in sorted(services.SERVICES):
+    for name in service_names():
         print(name)
     return 0
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    from common.validate import validate
+
+    trees = [load_tree(path, overrides_from(args)) for path in (args.config or [DEFAULT_SYSTEM_CONFIG])]
+    report = validate(trees)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        for line in report["lines"]:
+            print(line)
+    if report["errors"]:
+        print(f"myolink: {len(report['errors'])} problem(s): {report['errors'][0]}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def cmd_config_show(args: argparse.Namespace) -> int:
+    from common.config import config_path
+
+    if args.merged:
+        import msgspec
+
+        print(msgspec.toml.encode(tree_from(args)).decode())
+    else:
+        print(config_path(args.config or DEFAULT_SYSTEM_CONFIG).read_text(), end="")
+    return 0
+
+
 # -- parser ----------------------------------------------------------------------------------------
+@dataclass
+class CommandLine:
+    """Where a service's `register(cli)` adds its verbs: at the top, or under eval/bench/data."""
+
+    top: argparse._SubParsersAction
+    eval: argparse._SubParsersAction
+    bench: argparse._SubParsersAction
+    data: argparse._SubParsersAction
+
+    def add(self, name: str, func: Callable, help_text: str, parent=None) -> argparse.ArgumentParser:
+        """A verb that joins the bus: it gets the shared config and zenoh flags."""
+        p = (parent or self.top).add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(func=func)
+        add_bus_flags(p)
+        return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="myolink", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def add(name: str, func: Callable, help_text: str, parent=sub) -> argparse.ArgumentParser:
-        p = parent.add_parser(name, help=help_text, description=help_text)
-        p.set_defaults(func=func)
-        add_bus_flags(p)
-        return p
+    def group(name: str, help_text: str) -> argparse._SubParsersAction:
+        return sub.add_parser(name, help=help_text).add_subparsers(dest=name, required=True)
+
+    cli = CommandLine(top=sub, eval=group("eval", "accuracy figures (JSON + PNG)"),
+                      bench=group("bench", "benchmarks that print figures"), data=group("data", "datasets"))  # fmt: skip
+    add = cli.add
 
     p = add("run", cmd_run, "run one service")
     p.add_argument("service")
@@ -497,19 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", help="fault scenario file (deploy/faults/*.toml): faults, process faults, expectations"
     )
 
-    p = add("record", cmd_record, "record every myolink/** message into an MCAP file")
-    p.add_argument("--out", "-o", help="output file ({time} and {rig} are filled in)")
-    p.add_argument("--key", help="key expression to record (default myolink/**)")
-    p.add_argument("--duration", type=float, default=0.0)
-
-    p = add("replay", cmd_replay, "republish an MCAP recording on its original keys")
-    p.add_argument("file")
-    p.add_argument("--speed", type=float, default=1.0)
-    p.add_argument("--loop", action="store_true")
-    p.add_argument("--no-restamp", action="store_true", help="keep the recorded header stamps")
-    p.add_argument("--duration", type=float, default=0.0)
-
-    mcap = sub.add_parser("mcap", help="MCAP file tools").add_subparsers(dest="mcap_command", required=True)
+    mcap = group("mcap", "MCAP file tools")
     p = mcap.add_parser("verify", help="check CRCs, completeness and sequence numbers")
     p.add_argument("file")
     p.add_argument("--json", action="store_true")
@@ -521,87 +421,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="histogram PNG (default: FILE.latency.png)")
     p.set_defaults(func=cmd_latency)
 
-    bench = sub.add_parser("bench", help="benchmarks that print figures").add_subparsers(
-        dest="bench", required=True
-    )
-    p = bench.add_parser("transport", help="round trip: plain TCP vs bare zenoh vs our bus")
+    p = cli.bench.add_parser("transport", help="round trip: plain TCP vs bare zenoh vs our bus")
     p.add_argument("--n", type=int, default=5000, help="round trips per transport")
     p.add_argument("--rate", type=float, default=1000.0, help="round trips per second")
     p.add_argument("--payload", default="8x50", help="float32 block shape, e.g. 8x50")
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)
-
-    netem = sub.add_parser("netem", help="link faults between hosts (no tc netem here)").add_subparsers(
-        dest="netem", required=True
-    )
-    p = netem.add_parser("proxy", help="a TCP proxy that delays each direction by delay ± jitter, in order")
-    p.add_argument("--listen", required=True, metavar="HOST:PORT")
-    p.add_argument("--to", required=True, metavar="HOST:PORT")
-    p.add_argument("--delay-ms", type=float, default=20.0)
-    p.add_argument("--jitter-ms", type=float, default=0.0)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--duration", type=float, default=0.0)
-    p.set_defaults(func=cmd_netem_proxy)
-
-    study = sub.add_parser("study", help="run the system over a sweep and compare (JSON, Markdown, PNG)")
-    p = study.add_subparsers(dest="study", required=True).add_parser(
-        "latency", help="e.g. --sweep fault.hand/intent.delay_ms=0,100,200,300 or acquisition.block_size=5,20"
-    )
-    p.add_argument("--sweep", required=True, metavar="PARAM=V1,V2,...")
-    p.add_argument("--duration", type=float, default=60.0, help="seconds per run (the scenario takes ~56 s)")
-    p.add_argument("--out", default="runs/study", help="folder for the runs, study.json, study.md, study.png")
-    p.add_argument("--config", "-c", help="system config (default deploy/embedded.toml)")
-    p.add_argument("--services", help="comma-separated services per run")
-    p.add_argument("--set", "-s", action="append", default=[], help="config override for every run")
-    p.add_argument("--fault", action="append", default=[], help="a fault injected in every run")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--no-progress", action="store_true")
-    p.set_defaults(func=cmd_study)
-
-    p = add(
-        "view", cmd_view, "live view: stream every key to Foxglove over a WebSocket (ws://127.0.0.1:8765)"
-    )
-    p.add_argument("--port", type=int, help="WebSocket port (default 8765)")
-    p.add_argument("--host", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--duration", type=float, default=0.0)
-
-    p = add("ctl", cmd_ctl, "ask a service's control endpoint: myolink ctl SERVICE VERB [JSON]")
-    p.add_argument("service")
-    p.add_argument("verb")
-    p.add_argument("request", nargs="?")
-    p.add_argument("--timeout", type=float, default=3.0)
-
-    data = sub.add_parser("data", help="datasets").add_subparsers(dest="data_command", required=True)
-    p = data.add_parser("import", help="convert a shared dataset into the interchange format (.npz folder)")
-    p.add_argument("src", help="dataset folder, e.g. ../shared/data/grip-force-myo-fsr")
-    p.add_argument("dest", help="output folder (outside the repository)")
-    p.add_argument("--kind", help="grip-force-myo-fsr or gestures-3dc (default: the folder's name)")
-    p.set_defaults(func=cmd_data_import)
-
-    ev = sub.add_parser("eval", help="accuracy figures (JSON + PNG)").add_subparsers(
-        dest="eval", required=True
-    )
-    p = ev.add_parser(
-        "arm", help="arm tracker on the synthetic operator: calibration, RMSE, delay per filter"
-    )
-    p.add_argument("--seconds", type=float, default=60.0)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="runs/eval/arm.json", help="JSON result; the plot goes beside it")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_eval_arm)
-    p = ev.add_parser("prosthesis", help="prosthesis force control: the paper's Table 1 and Fig. 14")
-    p.add_argument("--seconds", type=float, default=14.0, help="length of each trial")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--objects", help="comma-separated objects (default: all four)")
-    p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_eval_prosthesis)
-    from services.hand_tracker.cli import add_bench_commands, add_commands, add_eval_commands
-
-    add_eval_commands(ev)
-    add_bench_commands(bench)
-    p = bench.add_parser(
+    p = cli.bench.add_parser(
         "loop", help="this machine's floor for a fixed-rate loop (overruns, wake-up lateness)"
     )
     p.add_argument("--rate", type=float, default=1000.0)
@@ -612,19 +439,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime-priority", type=int, default=0, help="> 0: SCHED_FIFO (root)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_loop)
-    p = bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
-    p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
-    p.add_argument("--target-noise-deg", type=float, default=0.0, help="white noise on each joint target")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_bench_robot)
-    add_commands(sub)
 
-    p = sub.add_parser("render", help="PNG frames of a recording's robot states (headless)")
-    p.add_argument("file")
-    p.add_argument("--out", help="folder for the frames (default: FILE_frames)")
-    p.add_argument("--every", type=float, default=0.5, help="seconds between frames")
-    p.set_defaults(func=cmd_render)
+    netem = group("netem", "link faults between hosts (no tc netem here)")
+    p = netem.add_parser("proxy", help="a TCP proxy that delays each direction by delay ± jitter, in order")
+    p.add_argument("--listen", required=True, metavar="HOST:PORT")
+    p.add_argument("--to", required=True, metavar="HOST:PORT")
+    p.add_argument("--delay-ms", type=float, default=20.0)
+    p.add_argument("--jitter-ms", type=float, default=0.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, default=0.0)
+    p.set_defaults(func=cmd_netem_proxy)
+
+    study = group("study", "run the system over a sweep and compare (JSON, Markdown, PNG)")
+    p = study.add_parser(
+        "latency", help="e.g. --sweep fault.hand/intent.delay_ms=0,100,200,300 or acquisition.block_size=5,20"
+    )
+    p.add_argument("--sweep", required=True, metavar="PARAM=V1,V2,...")
+    p.add_argument("--duration", type=float, default=60.0, help="seconds per run (the scenario takes ~66 s)")
+    p.add_argument("--out", default="runs/study", help="folder for the runs, study.json, study.md, study.png")
+    p.add_argument("--config", "-c", help="system config (default: the built-in embedded system)")
+    p.add_argument("--services", help="comma-separated services per run")
+    p.add_argument("--set", "-s", action="append", default=[], help="config override for every run")
+    p.add_argument("--fault", action="append", default=[], help="a fault injected in every run")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_study)
+
+    p = add("ctl", cmd_ctl, "ask a service's control endpoint: myolink ctl SERVICE VERB [JSON]")
+    p.add_argument("service")
+    p.add_argument("verb")
+    p.add_argument("request", nargs="?")
+    p.add_argument("--timeout", type=float, default=3.0)
 
     p = add("health", cmd_health, "exit 0 if the network accepts us and SERVICE answers (healthchecks)")
     p.add_argument("service", nargs="?", help="a service to ask for its status (default: connect only)")
@@ -640,9 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-level", default="INFO")
     p.set_defaults(func=cmd_router)
 
-    sec = sub.add_parser("security", help="credentials and access control").add_subparsers(
-        dest="security_command", required=True
-    )
+    sec = group("security", "credentials and access control")
     p = sec.add_parser("init", help="make a CA, the router's certificate and one password per service")
     p.add_argument("--out", required=True, help="folder to create (keep it out of the repository)")
     p.add_argument(
@@ -651,12 +494,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--users", help="comma-separated users (default: every role in common/security.py)")
     p.add_argument("--days", type=int, default=365)
     p.set_defaults(func=cmd_security_init)
-    p = sec.add_parser("acl", help="print (or --write) deploy/zenoh/router.json5 from the role table")
+    p = sec.add_parser(
+        "acl", help="print (or --write) deploy/zenoh/router.json5 from the stream and role tables"
+    )
     p.add_argument("--write", help="file to write")
     p.set_defaults(func=cmd_security_acl)
 
     p = sub.add_parser("services", help="list the services")
     p.set_defaults(func=cmd_services)
+
+    p = sub.add_parser("validate", help="check configs against the stream table: every input has a writer")
+    p.add_argument(
+        "--config", "-c", action="append", help="system or host file; repeat for every host of a deployment"
+    )
+    p.add_argument("--set", "-s", action="append", default=[], metavar="PATH=VALUE")
+    p.add_argument("--json", action="store_true")
+    for name in ("rig", "mode"):
+        p.set_defaults(**{name: None})
+    p.set_defaults(connect=[], listen=[], func=cmd_validate)
+
+    config = group("config", "system configuration")
+    p = config.add_parser("show", help="print a config file (default: the built-in embedded system)")
+    p.add_argument("--config", "-c")
+    p.add_argument("--merged", action="store_true", help="the merged tree (includes, environment, --set)")
+    p.add_argument("--set", "-s", action="append", default=[], metavar="PATH=VALUE")
+    p.set_defaults(func=cmd_config_show, rig=None, mode=None, connect=[], listen=[])
+
+    from common.registry import command_modules
+
+    for module in command_modules().values():
+        module.register(cli)
     return parser
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from common import keys
 from common.bus import Bus
 from common.clock import now_ns
 
@@ -26,7 +25,7 @@ def measure(bus: Bus, service: str, rounds: int = 8, timeout_s: float = 1.0) -> 
     best: Offset | None = None
     for _ in range(rounds):
         t0 = now_ns()
-        answers = bus.ask(keys.ctl(service, "clock"), timeout_s=timeout_s)
+        answers = bus.ask(service, "clock", timeout_s=timeout_s)
         t3 = now_ns()
         remote = next((a["mono_ns"] for a in answers if "mono_ns" in a), None)
         if remote is None:

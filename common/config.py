@@ -2,7 +2,9 @@
 
 A system file holds `rig`, `[bus]`, `[up]` and one section per service, and may start from
 another (`include = "../embedded.toml"`: a host's file names only what differs); `myolink run X` takes
-`rig`, `bus` and section `[X]`. Overrides use dotted paths: `--set acquisition.block_size=5`,
+`rig`, `bus` and section `[X]`. A name `myolink:NAME` is a file shipped in the package
+(`myolink:embedded.toml`, the built-in default that `up` and `run` read without --config).
+Overrides use dotted paths: `--set acquisition.block_size=5`,
 or `MYOLINK__ACQUISITION__BLOCK_SIZE=5` in the environment. Values are TOML (`[1, 2]`, `true`,
 `"text"`); anything that is not valid TOML is taken as a string.
 """
@@ -10,7 +12,9 @@ or `MYOLINK__ACQUISITION__BLOCK_SIZE=5` in the environment. Values are TOML (`[1
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -20,6 +24,9 @@ from common.errors import UserError
 
 T = TypeVar("T")
 ENV_PREFIX = "MYOLINK__"
+SHIPPED_PREFIX = "myolink:"
+DEFAULT_SYSTEM_CONFIG = SHIPPED_PREFIX + "embedded.toml"
+DEFAULT_RUN_DIR = "runs/{time}"  # {time} = the start time, {rig} = the rig
 
 
 class ConfigError(UserError, ValueError):
@@ -61,6 +68,15 @@ def merge(base: dict, top: Mapping) -> dict:
     return out
 
 
+def config_path(name: str | Path, relative_to: Path | None = None) -> Path:
+    """A config file's path: `myolink:NAME` is shipped in the package, else a path (relative to
+    the including file's folder when given)."""
+    text = str(name)
+    if text.startswith(SHIPPED_PREFIX):
+        return Path(str(resources.files("common") / text[len(SHIPPED_PREFIX) :]))
+    return relative_to / text if relative_to is not None else Path(text)
+
+
 def read_file(p: Path, _seen: tuple[Path, ...] = ()) -> dict:
     """A TOML file; `include = "other.toml"` (relative to it) is read first and overlaid."""
     if p.resolve() in _seen:
@@ -73,7 +89,7 @@ def read_file(p: Path, _seen: tuple[Path, ...] = ()) -> dict:
         raise ConfigError(f"config file {p} is not valid TOML: {e}") from None
     include = tree.pop("include", None)
     if include:
-        tree = merge(read_file(p.parent / include, (*_seen, p.resolve())), tree)
+        tree = merge(read_file(config_path(include, p.parent), (*_seen, p.resolve())), tree)
     return tree
 
 
@@ -83,7 +99,7 @@ def load_tree(
     environ: Mapping[str, str] | None = None,
 ) -> dict:
     """The merged config tree as plain dicts (file < environment < overrides)."""
-    tree = read_file(Path(path)) if path else {}
+    tree = read_file(config_path(path)) if path else {}
     env = os.environ if environ is None else environ
     for name, text in sorted(env.items()):
         if name.startswith(ENV_PREFIX):
@@ -92,6 +108,27 @@ def load_tree(
     for item in overrides:
         set_path(tree, *parse_override(item))
     return tree
+
+
+def fill_run_dir(tree: dict, start_s: float | None = None) -> dict:
+    """Settle the run's folder and write it into every `{run_dir}` of the tree's strings.
+
+    `run_dir` (top level; `myolink up` gives its children the one it made) defaults to
+    DEFAULT_RUN_DIR; its `{time}` and `{rig}` are filled here, once, so every file of a run lands
+    in one folder."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(start_s))
+    run_dir = str(tree.get("run_dir") or DEFAULT_RUN_DIR).format(time=stamp, rig=tree.get("rig", "default"))
+
+    def fill(node: object) -> object:
+        if isinstance(node, str):
+            return node.replace("{run_dir}", run_dir)
+        if isinstance(node, dict):
+            return {k: fill(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [fill(v) for v in node]
+        return node
+
+    return {**fill(tree), "run_dir": run_dir}
 
 
 def section(tree: dict, name: str, struct: type[T], source: str = "config") -> T:

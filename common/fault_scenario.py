@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import msgspec
 
+from common import streams
 from common.config import ConfigError
 from common.faults import FaultSpec
 
@@ -126,15 +127,14 @@ def joint_speed_ratio(recording: str, windows: list[tuple[int, int]]) -> float |
     (the recorder's clock, which the supervisor shares on one host)."""
     import numpy as np
 
-    from common import keys
+    from common.arm_model import VELOCITY_LIMIT_RAD_S
     from common.mcap_io import McapReader
-    from services.robot.model import VELOCITY_LIMIT_RAD_S
 
     reader = McapReader(recording)
     limit = np.array(VELOCITY_LIMIT_RAD_S)
     worst = None
     for m in reader.messages():
-        if not m.key.endswith("/" + keys.ROBOT_STATE):
+        if not m.key.endswith("/" + streams.ROBOT_STATE.name):
             continue
         t = m.log_time_ns - reader.report.wall_minus_monotonic_ns
         if any(a <= t <= b for a, b in windows):

@@ -1,26 +1,15 @@
-"""Key expressions: `myolink/<rig>/<stream>` (DESIGN §3). Build keys here, nowhere else."""
+"""Key expressions: `myolink/<rig>/<name>`. Built here, nowhere else.
+
+Data streams are named in the stream table (common/streams.py); this module only builds keys and
+the system's own names: liveliness tokens (`alive/<service>`) and control endpoints
+(`ctl/<service>/<verb>`).
+"""
 
 from __future__ import annotations
 
 import re
 
 ROOT = "myolink"
-EMG = "sensors/emg"
-IMU_PREFIX = "sensors/imu"
-TRUTH_ARM = "truth/arm"
-TRUTH_HAND = "truth/hand"
-JOINT_TARGET = "arm/joint_target"
-HAND_INTENT = "hand/intent"
-ROBOT_STATE = "robot/state"
-PROSTHESIS_STATE = "prosthesis/state"
-CUE = "protocol/cue"
-CLOCK_OFFSETS = "clock/offsets"
-
-# Streams on the sEMG → hand → actuator path leave at once (zenoh "express"); the rest (IMU,
-# truth, states, health) are batched with what is sent at the same moment: four IMU samples and
-# two truths every 10 ms then cost one write instead of six (publisher CPU 11 % → 4 %, each
-# subscriber's 7 % → 3 % for 1400 msg/s; a lone batched message arrives ~0.1 ms later).
-EXPRESS_STREAMS = frozenset({EMG, HAND_INTENT, JOINT_TARGET, CUE})
 
 _CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -32,19 +21,8 @@ def check_chunk(name: str, what: str = "rig") -> str:
     return name
 
 
-def key(rig: str, stream: str) -> str:
-    return f"{ROOT}/{check_chunk(rig)}/{stream}"
-
-
-def imu(segment: str) -> str:
-    return f"{IMU_PREFIX}/{check_chunk(segment, 'segment')}"
-
-
-HEALTH_ALL = "health/*"
-
-
-def health(service: str) -> str:
-    return f"health/{check_chunk(service, 'service')}"
+def key(rig: str, name: str) -> str:
+    return f"{ROOT}/{check_chunk(rig)}/{name}"
 
 
 def alive(service: str) -> str:

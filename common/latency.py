@@ -13,12 +13,12 @@ from typing import Any
 
 import msgspec
 
-from common import keys
+from common import keys, streams
 from common.mcap_io import McapReader
 from common.messages import Header
 from common.stats import summary
 
-SKIP_PREFIXES = ("health/", keys.CLOCK_OFFSETS)
+SKIP_PREFIXES = ("health/", streams.CLOCK_OFFSETS.name)
 
 
 class _HeaderOnly(msgspec.Struct):
@@ -38,7 +38,7 @@ def clock_offsets(path: str | Path) -> tuple[dict[str, int], dict[str, int]]:
     offsets: dict[str, int] = {}
     rtts: dict[str, int] = {}
     for m in McapReader(path).messages():
-        if m.key.endswith("/" + keys.CLOCK_OFFSETS):
+        if m.key.endswith("/" + streams.CLOCK_OFFSETS.name):
             msg = m.decode()
             offsets.update(msg.offset_ns)
             rtts.update(msg.rtt_ns)

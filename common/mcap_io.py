@@ -21,7 +21,8 @@ from mcap.writer import CompressionType, Writer
 
 from common.clock import now_ns, wall_minus_monotonic_ns
 from common.errors import UserError
-from common.messages import TYPES_BY_NAME, json_schema
+from common.messages import json_schema
+from common.streams import TYPES_BY_NAME
 
 METADATA_NAME = "myolink"
 PROFILE = "myolink"

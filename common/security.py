@@ -1,7 +1,7 @@
-"""Who may do what on a networked deployment (DESIGN §6), and the credentials that prove it.
+"""Who may do what on a networked deployment, and the credentials that prove it.
 
-One table, ROLES, says per zenoh username (a service's name) which streams it may publish and
-subscribe to and which control endpoints it answers or asks. `acl_config()` turns it into the
+The stream table (common/streams.py) says which role writes and reads each stream; ROLES adds
+per zenoh username (a service's name) which control endpoints it answers or asks. `acl_config()` turns it into the
 router's zenoh access-control block (default deny, so an authenticated user outside the table
 can do nothing), `deploy/zenoh/router.json5` holds that block (a test keeps the two equal), and
 `init_credentials()` makes a test CA, the router's certificate and one random password per user
@@ -19,7 +19,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from common import keys
+from common import keys, streams
 from common.errors import UserError
 
 ANY_RIG = "myolink/*"
@@ -27,23 +27,33 @@ ANY_RIG = "myolink/*"
 
 @dataclass(frozen=True)
 class Role:
-    publish: tuple[str, ...] = ()
-    subscribe: tuple[str, ...] = ()
+    """What a zenoh user (a service's name) may do beyond the streams the table gives it."""
+
+    asks: tuple[str, ...] = ()  # control endpoints below ctl/ it may query: "*/clock", "**"
     answers_ctl: bool = True  # serves ctl/<own name>/**
-    asks_ctl: bool = False  # may query any ctl/** endpoint (operators, the supervisor)
     system: bool = True  # health and liveliness of its own
+    reads_everything: bool = False  # the recorder: one `myolink/**` subscription
 
 
+# Which streams a role publishes and subscribes come from the stream table (common/streams.py).
 ROLES: dict[str, Role] = {
-    "acquisition": Role(publish=("sensors/**", "truth/**", keys.CUE)),
-    "arm_tracker": Role(publish=(keys.JOINT_TARGET,), subscribe=(f"{keys.IMU_PREFIX}/*", keys.CUE)),
-    "hand_tracker": Role(publish=(keys.HAND_INTENT,), subscribe=(keys.EMG,)),
-    "robot": Role(publish=(keys.ROBOT_STATE,), subscribe=(keys.JOINT_TARGET, keys.HAND_INTENT)),
-    "prosthesis": Role(publish=(keys.PROSTHESIS_STATE,), subscribe=(keys.HAND_INTENT,)),
-    "recorder": Role(publish=(keys.CLOCK_OFFSETS,), subscribe=("**",), asks_ctl=True),  # asks ctl/*/clock
-    "supervisor": Role(subscribe=(keys.HEALTH_ALL,), asks_ctl=True, answers_ctl=False),
-    "ctl": Role(asks_ctl=True, answers_ctl=False),  # `myolink ctl`: the experimenter
+    "acquisition": Role(),
+    "arm_tracker": Role(),
+    "hand_tracker": Role(),
+    "robot": Role(),
+    "prosthesis": Role(),
+    "recorder": Role(asks=("*/clock",), reads_everything=True),  # offsets for offline latency
+    "supervisor": Role(asks=("**",), answers_ctl=False),
+    "ctl": Role(asks=("**",), answers_ctl=False),  # `myolink ctl`: the experimenter
 }
+
+
+def publishes(user: str) -> list[str]:
+    return [s.name for s in streams.written_by(user)]
+
+
+def subscribes(user: str, role: Role) -> list[str]:
+    return ["**"] if role.reads_everything else [s.name for s in streams.read_by(user)]
 
 
 def _k(stream: str) -> str:
@@ -59,15 +69,16 @@ def _rules_for(user: str, role: Role) -> list[dict]:
             rules.append({"id": f"{user}:{what}", "permission": "allow", "flows": flows,
                           "messages": messages, "key_exprs": [_k(s) for s in streams]})  # fmt: skip
 
-    rule("publish", ["ingress"], ["put"], list(role.publish))
-    if role.publish or role.system:
+    publish, subscribe = publishes(user), subscribes(user, role)
+    rule("publish", ["ingress"], ["put"], publish)
+    if publish or role.system:
         # a client publisher sends only where it knows of a subscriber, so it must see the
         # declarations, the recorder's `myolink/**` included (a rule never matches a wider key)
         rule("see_subscribers", ["egress"], ["declare_subscriber"], ["**"])
-    rule("subscribe", ["ingress"], ["declare_subscriber"], list(role.subscribe))
-    rule("receive", ["egress"], ["put"], list(role.subscribe))
+    rule("subscribe", ["ingress"], ["declare_subscriber"], subscribe)
+    rule("receive", ["egress"], ["put"], subscribe)
     if role.system:
-        rule("health", ["ingress"], ["put"], [keys.health(user)])
+        rule("health", ["ingress"], ["put"], [streams.HEALTH.at(user).name])
         rule("alive", ["ingress", "egress"], ["liveliness_token", "declare_liveliness_subscriber",
              "liveliness_query", "reply"], ["alive/**"])  # fmt: skip
     if role.answers_ctl:
@@ -76,9 +87,9 @@ def _rules_for(user: str, role: Role) -> list[dict]:
         # its own status, so a container's healthcheck can ask with the service's credentials
         rule("ask_own_ctl", ["ingress"], ["query"], [f"ctl/{user}/**"])
         rule("get_own_ctl_replies", ["egress"], ["reply"], [f"ctl/{user}/**"])
-    if role.asks_ctl:
-        rule("ask_ctl", ["ingress"], ["query"], ["ctl/**"])
-        rule("get_ctl_replies", ["egress"], ["reply"], ["ctl/**"])
+    asks = [f"ctl/{a}" for a in role.asks]
+    rule("ask_ctl", ["ingress"], ["query"], asks)
+    rule("get_ctl_replies", ["egress"], ["reply"], asks)
     return rules
 
 

@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 import msgspec
 
-from common import keys
+from common import streams
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
 from common.config import section
@@ -55,7 +55,7 @@ class Service(Generic[C]):
     def start(self) -> None:
         """Declare publishers, subscribers and ctl endpoints."""
 
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         """One tick of the fixed-rate loop."""
 
     def stop(self) -> None:
@@ -81,10 +81,10 @@ class Runner:
         self.started_ns = now_ns()
         self.loop = RateLoop(service.loop_rate_hz())
         bus = service.bus
-        self._health = bus.publisher(keys.health(service.name))
-        bus.serve(keys.ctl(service.name, "status"), lambda _req: msgspec.to_builtins(self.health()))
-        bus.serve(keys.ctl(service.name, "clock"), lambda _req: {"mono_ns": now_ns()})  # common/clocksync.py
-        bus.serve(keys.ctl(service.name, "faults"), self._ctl_faults)
+        self._health = bus.publisher(streams.HEALTH.at(service.name))
+        bus.answer("status", lambda _req: msgspec.to_builtins(self.health()))
+        bus.answer("clock", lambda _req: {"mono_ns": now_ns()})  # common/clocksync.py
+        bus.answer("faults", self._ctl_faults)
 
     def _ctl_faults(self, request: dict) -> dict:
         """{"faults": [FaultSpec, ...]} replaces this process's injected faults ([] clears them)."""

@@ -25,10 +25,10 @@ from typing import IO, Any, Literal
 
 import msgspec
 
-from common import keys
+from common import streams
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
-from common.config import section
+from common.config import DEFAULT_RUN_DIR, fill_run_dir, section
 from common.messages import Health
 
 PR_SET_PDEATHSIG = 1
@@ -43,14 +43,19 @@ class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     # "hub": children are peers meshed through the supervisor's loopback hub (one machine);
     # "configured": children and supervisor use [bus] as given (client of a router, other hosts)
     topology: Literal["hub", "configured"] = "hub"
-    run_dir: str = "runs/{time}"
+    run_dir: str = DEFAULT_RUN_DIR  # `{run_dir}` in any config string; {time} and {rig} filled in
     restart: Literal["never", "on-failure", "always"] = "on-failure"
     max_restarts: int = 5
     backoff_s: float = 0.5  # doubles after each restart of the same service
     backoff_max_s: float = 8.0
     stop_timeout_s: float = 5.0
     start_timeout_s: float = 10.0  # each child must show its liveliness token before the next starts
-    record: bool = True  # point the recorder's output into run_dir
+
+
+class RecorderOut(msgspec.Struct):
+    """The one recorder setting the supervisor reads: where the run's recording goes."""
+
+    out: str = ""
 
 
 def free_loopback_port() -> int:
@@ -84,11 +89,11 @@ class Supervisor:
     def __init__(
         self, tree: dict, config_path: str | None, overrides: list[str], *, events_path: str = ""
     ) -> None:
-        self.tree = tree
         self.rig = str(tree.get("rig", "default"))
         self.up = section(tree, "up", UpConfig)
-        self.bus_config = section(tree, "bus", BusConfig)
-        self.run_dir = Path(self.up.run_dir.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.rig))
+        self.tree = fill_run_dir({**tree, "run_dir": self.up.run_dir})
+        self.bus_config = section(self.tree, "bus", BusConfig)
+        self.run_dir = Path(self.tree["run_dir"])
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.start_ns = now_ns()
         self.events: list[dict[str, Any]] = []
@@ -100,17 +105,14 @@ class Supervisor:
         if hub.endswith(":0"):
             hub = f"{hub[:-2]}:{free_loopback_port()}"
         self.hub = hub
-        # files of this run go into its folder (the user's own --set still wins: it comes later)
-        run_files = [f'arm_tracker.calibration_file="{self.run_dir / "arm_calibration.json"}"']
+        # every child files its outputs under this run's folder (`{run_dir}` in its config)
         meshing = ['bus.mode="peer"', 'bus.listen=["tcp/127.0.0.1:0"]', f'bus.connect=["{hub}"]']
         child_overrides = [
-            *run_files,
             *overrides,
             *(meshing if self.up.topology == "hub" else []),
             f'rig="{self.rig}"',
+            f"run_dir={json.dumps(str(self.run_dir))}",
         ]
-        if self.up.record:
-            child_overrides.append(f'recorder.out="{self.run_dir / "recording.mcap"}"')
         self.children: dict[str, Child] = {}
         for name in self.up.services:
             argv = [sys.executable, "-m", "common.cli", "run", name]
@@ -237,7 +239,7 @@ class Supervisor:
         self.bus = Bus(cfg, rig=self.rig, service="supervisor")
         try:
             self.bus.watch_alive(self._on_alive)
-            self.bus.subscribe(keys.HEALTH_ALL, Health, self._on_health, trace=False)
+            self.bus.subscribe(streams.HEALTH, self._on_health, trace=False)
             self.event("up", hub=self.hub, run_dir=str(self.run_dir), services=list(self.children))
             for child in self.children.values():
                 self._spawn(child)
@@ -292,12 +294,13 @@ class Supervisor:
                 "counters": h.counters if h else {},
                 "gauges": {k: round(v, 3) for k, v in (h.gauges if h else {}).items()},
             }
-        recording = self.run_dir / "recording.mcap"
+        out = section(self.tree, "recorder", RecorderOut).out if "recorder" in self.children else ""
+        recording = Path(out) if out else None
         return {
             "rig": self.rig,
             "run_dir": str(self.run_dir),
             "duration_s": round((now_ns() - self.start_ns) / 1e9, 3),
-            "recording": str(recording) if recording.exists() else None,
+            "recording": str(recording) if recording is not None and recording.exists() else None,
             "services": services,
             "events": self.events,
         }

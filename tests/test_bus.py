@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 import zenoh
 
+from common import streams
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
 from common.messages import EmgBlock, Header, Health, NDArray, Probe, encode, frame
+from common.streams import Stream
 from common.supervisor import free_loopback_port
 from tests.procs import wait_until
 
@@ -34,8 +36,8 @@ def emg(n: int = 10, c: int = 8) -> EmgBlock:
 def test_publisher_numbers_and_traces_and_subscriber_closes_the_hop(pair):
     a, b = pair
     got: list[EmgBlock] = []
-    b.subscribe("sensors/emg", EmgBlock, got.append)
-    pub = a.publisher("sensors/emg")
+    b.subscribe(streams.EMG, got.append)
+    pub = a.publisher(streams.EMG)
     wait_until(lambda: (pub.put(emg()), len(got) > 0)[1], 10, "routes to form")
     first = pub._seq
     for _ in range(20):
@@ -53,8 +55,8 @@ def test_publisher_numbers_and_traces_and_subscriber_closes_the_hop(pair):
 def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handler(pair):
     a, b = pair
     good: list[EmgBlock] = []
-    sub = b.subscribe("sensors/emg", EmgBlock, good.append)
-    pub = a.publisher("sensors/emg")
+    sub = b.subscribe(streams.EMG, good.append)
+    pub = a.publisher(streams.EMG)
     wait_until(lambda: (pub.put(emg()), len(good) > 0)[1], 10, "routes to form")
     time.sleep(0.5)  # let the warm-up messages in flight arrive before taking the baseline
     base = b.counters.snapshot()
@@ -103,8 +105,8 @@ def test_a_failing_handler_is_counted_and_the_subscription_survives(pair):
         if len(calls) % 2:
             raise RuntimeError("bug in a handler")
 
-    b.subscribe("test/probe", Probe, handler)
-    pub = a.publisher("test/probe")
+    b.subscribe(streams.PROBE.at("probe"), handler)
+    pub = a.publisher(streams.PROBE.at("probe"))
     payload = NDArray.from_numpy(np.zeros(1, np.float32))
     wait_until(lambda: (pub.put(Probe(payload=payload)), len(calls) >= 4)[1], 10, "four calls")
     assert b.counters.get("handler_errors") >= 2
@@ -112,18 +114,20 @@ def test_a_failing_handler_is_counted_and_the_subscription_survives(pair):
 
 def test_queryable_answers_json_and_reports_errors(pair):
     a, b = pair
-    a.serve("ctl/alpha/echo", lambda req: {"echo": req["x"]})
-    wait_until(lambda: b.ask("ctl/alpha/echo", {"x": 3}, timeout_s=1) == [{"echo": 3}], 10, "an answer")
-    [answer] = b.ask("ctl/alpha/echo", {"y": 1}, timeout_s=2)
+    a.answer("echo", lambda req: {"echo": req["x"]})
+    wait_until(lambda: b.ask("alpha", "echo", {"x": 3}, timeout_s=1) == [{"echo": 3}], 10, "an answer")
+    [answer] = b.ask("alpha", "echo", {"y": 1}, timeout_s=2)
     assert "KeyError" in answer["error"]
 
 
 def test_a_stream_gone_quiet_is_declared_again_with_backoff_and_then_receives(pair):
     a, b = pair
     got: list[EmgBlock] = []
-    sub = b.subscribe("sensors/emg", EmgBlock, got.append)
-    never = b.subscribe("sensors/never", EmgBlock, got.append)  # nothing ever came: left alone
-    pub = a.publisher("sensors/emg")
+    sub = b.subscribe(streams.EMG, got.append)
+    never = b.subscribe(
+        Stream("sensors/never", EmgBlock, writer="nobody"), got.append
+    )  # nothing ever came: left alone
+    pub = a.publisher(streams.EMG)
     wait_until(lambda: (pub.put(emg()), len(got) > 0)[1], 10, "routes to form")
     after_ns = int(b.config.resubscribe_after_s * 1e9)
     quiet_since = sub.last_recv_ns

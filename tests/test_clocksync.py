@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import msgspec
 
-from common import keys
+from common import keys, streams
 from common.clocksync import measure
 from common.latency import analyse
 from common.mcap_io import McapWriter
@@ -29,20 +29,25 @@ def test_latency_report_maps_each_hosts_stamps_to_the_recorders_clock(tmp_path):
     off = {"acquisition": -5 * ms, "hand_tracker": 20 * ms}
     w = McapWriter(tmp_path / "r.mcap")
     offsets = ClockOffsets(reference="recorder", offset_ns=off, rtt_ns={k: ms for k in off})
-    w.write(keys.key("r", keys.CLOCK_OFFSETS), "ClockOffsets", msgspec.json.encode(offsets), 1, 1, 0)
+    w.write(keys.key("r", streams.CLOCK_OFFSETS.name), "ClockOffsets", msgspec.json.encode(offsets), 1, 1, 0)
     for i in range(20):
         t = (100 + i * 10) * ms  # recorder clock: measured at t, 2 ms to the tracker, 1 ms inside, 3 ms on
         h = Header(seq=i, stamp_ns=t + off["acquisition"],
-                   origin=[Origin(keys.EMG, i, t + off["acquisition"])],
+                   origin=[Origin(streams.EMG.name, i, t + off["acquisition"])],
                    hops=[Hop("acquisition", t + off["acquisition"], t + off["acquisition"]),
                          Hop("hand_tracker", t + 2 * ms + off["hand_tracker"], t + 3 * ms + off["hand_tracker"])])  # fmt: skip
         msg = HandIntent(header=h, gesture="power", force_n=1.0)
         w.write(
-            keys.key("r", keys.HAND_INTENT), "HandIntent", msgspec.json.encode(msg), t + 6 * ms, h.stamp_ns, i
+            keys.key("r", streams.HAND_INTENT.name),
+            "HandIntent",
+            msgspec.json.encode(msg),
+            t + 6 * ms,
+            h.stamp_ns,
+            i,
         )
     w.close()
     result = analyse(tmp_path / "r.mcap")
-    stream = result["streams"][keys.HAND_INTENT]
+    stream = result["streams"][streams.HAND_INTENT.name]
     assert abs(stream["end_to_end_ms"]["p50"] - 6.0) < 1e-6
     assert abs(stream["hops"][1]["transport_ms"]["p50"] - 2.0) < 1e-6
     assert abs(stream["to_recorder_ms"]["p50"] - 3.0) < 1e-6

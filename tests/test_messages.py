@@ -7,7 +7,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from common.messages import (
-    ALL_TYPES,
     BadMessage,
     EmgBlock,
     Header,
@@ -15,11 +14,11 @@ from common.messages import (
     ImuSample,
     NDArray,
     Origin,
-    any_decoder,
     encode,
     json_schema,
     unframe,
 )
+from common.streams import ALL_TYPES, any_decoder
 
 
 @given(st.integers(1, 60), st.integers(1, 16), st.sampled_from(["<f4", "<f8", "<i2"]))

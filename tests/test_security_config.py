@@ -1,10 +1,11 @@
-"""The router's checked-in ACL is the role table's, and the role table says what DESIGN §6 asks."""
+"""The router's checked-in ACL is generated from the stream and role tables, and says what
+docs/architecture.md ("Access control") asks."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from common import keys
+from common import streams
 from common.security import ROLES, acl_config, router_json5
 
 REPO = Path(__file__).resolve().parent.parent
@@ -22,9 +23,18 @@ def test_only_the_owners_may_put_actuator_commands():
     for r in acl["rules"]:
         if "put" in r["messages"] and r["flows"] == ["ingress"]:
             puts.setdefault(r["id"].split(":")[0], []).extend(r["key_exprs"])
-    owners = {k: [u for u, exprs in puts.items() if f"myolink/*/{k}" in exprs]
-              for k in (keys.HAND_INTENT, keys.JOINT_TARGET, keys.ROBOT_STATE, keys.PROSTHESIS_STATE)}  # fmt: skip
-    assert owners == {keys.HAND_INTENT: ["hand_tracker"], keys.JOINT_TARGET: ["arm_tracker"],
-                      keys.ROBOT_STATE: ["robot"], keys.PROSTHESIS_STATE: ["prosthesis"]}  # fmt: skip
+    names = [
+        s.name
+        for s in (streams.HAND_INTENT, streams.JOINT_TARGET, streams.ROBOT_STATE, streams.PROSTHESIS_STATE)
+    ]
+    owners = {k: [u for u, exprs in puts.items() if f"myolink/*/{k}" in exprs] for k in names}
+    assert owners == {"hand/intent": ["hand_tracker"], "arm/joint_target": ["arm_tracker"],
+                      "robot/state": ["robot"], "prosthesis/state": ["prosthesis"]}  # fmt: skip
     assert acl["default_permission"] == "deny"
     assert {s["id"] for s in acl["subjects"]} == set(ROLES)
+
+
+def test_the_recorder_may_ask_only_for_clocks():
+    acl = acl_config()
+    asks = [r["key_exprs"] for r in acl["rules"] if r["id"] == "recorder:ask_ctl"]
+    assert asks == [["myolink/*/ctl/*/clock"]]

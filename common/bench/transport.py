@@ -23,11 +23,14 @@ from common.bus import Bus, BusConfig
 from common.clock import now_ns
 from common.messages import Header, NDArray, Probe
 from common.stats import summary
+from common.streams import Stream
 from common.supervisor import free_loopback_port
 
 RIG = "bench"
 PING_RAW, PONG_RAW = "bench/zenoh/ping", "bench/zenoh/pong"
-PING_BUS, PONG_BUS = "bench/bus/ping", "bench/bus/pong"
+# not in the stream table: the benchmark's own streams, never part of a deployment
+PING_BUS = Stream("bench/bus/ping", Probe, writer="bench")
+PONG_BUS = Stream("bench/bus/pong", Probe, writer="bench")
 _LEN = struct.Struct("!I")
 CC = zenoh.CongestionControl.BLOCK  # the same congestion control the bus uses for these streams
 
@@ -70,7 +73,7 @@ def echo_main(tcp_port: int, zenoh_endpoint: str) -> None:
         def on_ping(msg: Probe) -> None:
             bus_pong.put(Probe(header=Header.derived_from(msg.header), payload=msg.payload))
 
-        bus.subscribe(PING_BUS, Probe, on_ping)
+        bus.subscribe(PING_BUS, on_ping)
         print("ready", flush=True)
         sys.stdin.read()
 
@@ -135,7 +138,7 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
             f"myolink/{RIG}/{PONG_RAW}", lambda s: raw_wait.set(int.from_bytes(s.payload.to_bytes()[:8]))
         )
         bus_ping = bus.publisher(PING_BUS, express=True)
-        bus.subscribe(PONG_BUS, Probe, lambda m: bus_wait.set(m.header.origin[0].seq))
+        bus.subscribe(PONG_BUS, lambda m: bus_wait.set(m.header.origin[0].seq))
         payload = NDArray.from_numpy(block)
 
         def tcp(i: int) -> bool:

@@ -1,13 +1,13 @@
-"""Every myolink message type, and the codec shared by bus, recorder and replay.
+"""myolink's message types, and the codec shared by bus, recorder and replay.
 
-Messages are tagged Structs (`"type": "<ClassName>"`), so one decoder reads any of them; a stream
-still declares the one type it carries, and the bus rejects anything else.
+Messages are tagged Structs (`"type": "<ClassName>"`), so one decoder reads any of them (the
+registry of every type is derived from the stream table: common/streams.py); a stream declares
+the one type it carries, and the bus rejects anything else.
 """
 
 from __future__ import annotations
 
 import zlib
-from typing import Union
 
 import msgspec
 
@@ -21,25 +21,7 @@ from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
 from common.messages.system import ClockOffsets, Health, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
-ALL_TYPES: tuple[type[Message], ...] = (
-    EmgBlock,
-    ImuSample,
-    ArmTruth,
-    HandTruth,
-    JointTarget,
-    HandIntent,
-    Health,
-    Probe,
-    CalibrationCue,
-    RobotState,
-    ProsthesisState,
-    ClockOffsets,
-)
-AnyMessage = Union[ALL_TYPES]  # noqa: UP007  (a runtime union of a tuple needs the old spelling)
-TYPES_BY_NAME: dict[str, type[Message]] = {t.__name__: t for t in ALL_TYPES}
-
 _encoder = msgspec.msgpack.Encoder()
-any_decoder = msgspec.msgpack.Decoder(AnyMessage)
 
 
 class CorruptFrame(ValueError):
@@ -78,12 +60,9 @@ def json_schema(msg_type: type[Message]) -> dict:
 
 
 __all__ = [
-    "ALL_TYPES",
     "GESTURES",
     "OPEN_HOP",
     "SEGMENTS",
-    "TYPES_BY_NAME",
-    "AnyMessage",
     "ArmTruth",
     "BadMessage",
     "CalibrationCue",
@@ -103,7 +82,6 @@ __all__ = [
     "Probe",
     "ProsthesisState",
     "RobotState",
-    "any_decoder",
     "encode",
     "frame",
     "json_schema",

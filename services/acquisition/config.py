@@ -5,7 +5,7 @@ from typing import Literal
 import msgspec
 
 from common.service import ServiceConfig
-from services.acquisition.operator import SyntheticConfig
+from common.world.operator import SyntheticConfig
 
 
 class LslConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):

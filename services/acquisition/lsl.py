@@ -14,13 +14,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from common import keys
+from common import streams
 from common.arm_model import SEGMENTS
 from common.clock import now_ns
 from common.errors import UserError
 from common.messages import EmgBlock, Header, ImuSample, NDArray
+from services.acquisition.blocks import Out, sanitize
 from services.acquisition.config import AcquisitionConfig
-from services.acquisition.sources import Out, sanitize
 
 LSL_CFG = """[ports]
 IPv6 = disable
@@ -96,7 +96,7 @@ class LslSource:
             block, n_bad = sanitize(self._pending[:bs])
             self.nan_zeroed += n_bad
             yield (
-                keys.EMG,
+                streams.EMG,
                 EmgBlock(
                     header=Header(stamp_ns=self._ns(self._pending_ts[bs - 1])),
                     rate_hz=self.rate_hz,
@@ -122,7 +122,7 @@ class LslSource:
                 if len(row) >= 10:
                     extra["acc_m_s2"] = [float(v) for v in row[7:10]]
                 yield (
-                    keys.imu(seg),
+                    streams.IMU.at(seg),
                     ImuSample(
                         header=Header(stamp_ns=self._ns(t)),
                         segment=seg,

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from common import keys
+from common import streams
 from common.bus import Publisher
 from common.clock import now_ns
 from common.messages import EmgBlock, ImuSample, Message
 from common.service import Service
+from common.streams import Stream
 from services.acquisition.config import AcquisitionConfig
 from services.acquisition.sources import make_source
 
@@ -22,7 +23,7 @@ class AcquisitionService(Service[AcquisitionConfig]):
     def start(self) -> None:
         self.source = make_source(self.config)
         self._pubs: dict[str, Publisher] = {}
-        emg = self._pub(keys.EMG)
+        emg = self._pub(streams.EMG)
         wait = self.config.wait_for_subscriber_s
         if wait > 0 and not emg.wait_matched(wait):
             self.log.warning("nobody subscribes %s after %.1f s: publishing anyway", emg.key, wait)
@@ -35,19 +36,19 @@ class AcquisitionService(Service[AcquisitionConfig]):
         self._emg_blocks = 0
         self._skipped = 0
 
-    def _pub(self, stream: str) -> Publisher:
-        pub = self._pubs.get(stream)
+    def _pub(self, stream: Stream) -> Publisher:
+        pub = self._pubs.get(stream.name)
         if pub is None:
-            pub = self._pubs[stream] = self.bus.publisher(stream)
+            pub = self._pubs[stream.name] = self.bus.publisher(stream)
         return pub
 
-    def step(self, now_ns: int) -> None:
-        for stream, msg in self.source.due(now_ns):
+    def step(self, now: int) -> None:
+        for stream, msg in self.source.due(now):
             pub = self._pub(stream)
             if isinstance(msg, bytes):
                 pub.put_encoded(msg)
                 continue
-            self._account(msg, now_ns)
+            self._account(msg, now)
             pub.put(msg)
         skipped = getattr(self.source, "skipped", 0)
         if skipped > self._skipped:

@@ -11,33 +11,16 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from common import keys
+from common import streams
 from common.arm_model import SEGMENTS
 from common.dataset import Recording, list_recordings, load_recording
 from common.errors import UserError
-from common.messages import ArmTruth, CalibrationCue, EmgBlock, HandTruth, Header, ImuSample, Message, NDArray
+from common.messages import ArmTruth, CalibrationCue, EmgBlock, HandTruth, Header, ImuSample, NDArray
 from common.playback import Player
 from common.rotations import matrix_to_quat
+from common.world.operator import SyntheticOperator
+from services.acquisition.blocks import Out, sanitize, stamp_of
 from services.acquisition.config import AcquisitionConfig
-from services.acquisition.operator import SyntheticOperator
-
-Out = tuple[str, Message | bytes]
-
-
-def sanitize(block: np.ndarray) -> tuple[np.ndarray, int]:
-    """Zero NaN/Inf samples (a NaN must never be published as a number); return how many."""
-    if block.dtype.kind != "f":
-        return block, 0
-    bad = ~np.isfinite(block)
-    n_bad = int(bad.sum())
-    if n_bad:
-        block = np.where(bad, 0, block).astype(block.dtype)
-    return block, n_bad
-
-
-def stamp_of(t0_ns: int, index: int, rate_hz: float) -> int:
-    return t0_ns + round(index * 1e9 / rate_hz)
-
 
 GENERATE_AHEAD_S = 0.05  # synthesised this far ahead at once: numpy's per-call cost, amortised
 
@@ -82,7 +65,7 @@ class SyntheticSource:
             self._cued.add(fr.onset_s)
             stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
             yield (
-                keys.CUE,
+                streams.CUE,
                 CalibrationCue(header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name),
             )
 
@@ -126,7 +109,7 @@ class SyntheticSource:
             samples, frames = self._take(bs)
             last = self.emitted + bs - 1
             yield (
-                keys.EMG,
+                streams.EMG,
                 EmgBlock(
                     header=Header(stamp_ns=stamp_of(self.t0_ns, last, self.fs)),
                     rate_hz=self.fs,
@@ -145,7 +128,7 @@ class SyntheticSource:
         for seg in SEGMENTS:
             R, gyro, acc = fr.sensors[seg]
             yield (
-                keys.imu(seg),
+                streams.IMU.at(seg),
                 ImuSample(
                     header=Header(stamp_ns=stamp),
                     segment=seg,
@@ -156,11 +139,11 @@ class SyntheticSource:
             )
         if self.cfg.publish_truth:
             yield (
-                keys.TRUTH_ARM,
+                streams.TRUTH_ARM,
                 ArmTruth(header=Header(stamp_ns=stamp), joint_rad=fr.q_true.tolist(), phase=fr.phase),
             )
             yield (
-                keys.TRUTH_HAND,
+                streams.TRUTH_HAND,
                 HandTruth(
                     header=Header(stamp_ns=stamp),
                     gesture=fr.gesture,
@@ -241,7 +224,7 @@ class DatasetSource:
             block, n_bad = sanitize(self.emg[self.cursor : self.cursor + n])
             stamp = stamp_of(self.rec_start_ns, last, self.fs * self.cfg.speed)
             yield (
-                keys.EMG,
+                streams.EMG,
                 EmgBlock(
                     header=Header(stamp_ns=stamp),
                     rate_hz=self.fs,
@@ -265,7 +248,7 @@ class DatasetSource:
             i = int(self.truth_index * per)
             force = float(self.force[i]) if self.force is not None else 0.0
             yield (
-                keys.TRUTH_HAND,
+                streams.TRUTH_HAND,
                 HandTruth(
                     header=Header(stamp_ns=stamp),
                     gesture=self.rec.label or "rest",
@@ -289,7 +272,8 @@ class McapSource:
         self.player.start(t0_ns)
 
     def due(self, now_ns: int) -> Iterator[Out]:
-        yield from self.player.due(now_ns)
+        for name, payload in self.player.due(now_ns):
+            yield streams.lookup(name), payload
         self.finished = self.player.finished
 
 

@@ -52,7 +52,7 @@ def evaluate_arm(
 ) -> tuple[dict, dict]:
     from tqdm import tqdm
 
-    from services.acquisition.operator import SyntheticConfig, SyntheticOperator
+    from common.world.operator import SyntheticConfig, SyntheticOperator
 
     op = SyntheticOperator(SyntheticConfig(seed=seed, scenario=scenario, loop=True))
     frames = []

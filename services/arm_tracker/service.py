@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from common import keys
+from common import streams
 from common.arm_model import SEGMENTS
 from common.clock import now_ns
-from common.messages import CalibrationCue, Header, ImuSample, JointTarget
+from common.messages import Header, ImuSample, JointTarget
 from common.rotations import quat_to_matrix
 from common.service import Service
 from services.arm_tracker.calibration import Calibration, CalibrationError, calibrate, mean_rotation
@@ -41,12 +41,12 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         self.calibration: Calibration | None = None
         self.pipeline: JointPipeline | None = None
         self._load_calibration()
-        self._pub = self.bus.publisher(keys.JOINT_TARGET)
+        self._pub = self.bus.publisher(streams.JOINT_TARGET)
         for seg in SEGMENTS:
-            self.bus.subscribe(keys.imu(seg), ImuSample, self._on_imu)
-        self.bus.subscribe(keys.CUE, CalibrationCue, lambda cue: self._capture(cue.posture), sporadic=True)
-        self.bus.serve(keys.ctl(self.name, "calibrate"), self._ctl_calibrate)
-        self.bus.serve(keys.ctl(self.name, "calibration"), lambda _r: self._calibration_report())
+            self.bus.subscribe(streams.IMU.at(seg), self._on_imu)
+        self.bus.subscribe(streams.CUE, lambda cue: self._capture(cue.posture), sporadic=True)
+        self.bus.answer("calibrate", self._ctl_calibrate)
+        self.bus.answer("calibration", lambda _r: self._calibration_report())
 
     # -- calibration ----------------------------------------------------------------------------
     def _load_calibration(self) -> None:
@@ -140,10 +140,10 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
             )
         )
 
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         limit = self.config.max_input_age_ms * 1e6
         stale = [
-            s for s in SEGMENTS if s not in self._latest or now_ns - self._latest[s].header.stamp_ns > limit
+            s for s in SEGMENTS if s not in self._latest or now - self._latest[s].header.stamp_ns > limit
         ]
         with self._lock:
             if stale and not self._stale:

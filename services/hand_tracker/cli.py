@@ -1,4 +1,4 @@
-"""`myolink train gesture|force` and `myolink eval force|gesture` (wired into common/cli.py)."""
+"""The hand tracker's commands: `train gesture|force`, `eval force|gesture`, `bench hand`."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from common import streams
+from common.cli import CommandLine
 from common.dataset import list_recordings, load_recording
 from common.errors import UserError
 
@@ -44,10 +46,8 @@ def live_session(args: argparse.Namespace):
     """The cued protocol against a live or replayed `sensors/emg` stream, cues on the terminal."""
     from tqdm import tqdm
 
-    from common import keys
     from common.bus import Bus, BusConfig
     from common.config import load_tree, section
-    from common.messages import EmgBlock
     from services.hand_tracker.training import Session, cued_protocol
 
     tree = load_tree(args.config, args.set)
@@ -55,9 +55,7 @@ def live_session(args: argparse.Namespace):
     blocks: list[tuple[float, np.ndarray, float]] = []
     with Bus(section(tree, "bus", BusConfig), rig=str(tree.get("rig", "default")), service="trainer") as bus:
         t0 = time.monotonic()
-        bus.subscribe(
-            keys.EMG, EmgBlock, lambda m: blocks.append((time.monotonic() - t0, m.array(), m.rate_hz))
-        )
+        bus.subscribe(streams.EMG, lambda m: blocks.append((time.monotonic() - t0, m.array(), m.rate_hz)))
         total = cues[-1].start_s + cues[-1].hold_s + 3.0
         with tqdm(total=round(total), unit="s", desc="cued session") as bar:
             while (now := time.monotonic() - t0) < total:
@@ -229,3 +227,9 @@ def bench_hand(args: argparse.Namespace) -> dict:
 def _need_data(args: argparse.Namespace) -> None:
     if not args.synthetic and not args.data:
         raise UserError("give --data DIR (interchange format) or --synthetic")
+
+
+def register(cli: CommandLine) -> None:
+    add_commands(cli.top)
+    add_eval_commands(cli.eval)
+    add_bench_commands(cli.bench)

@@ -13,7 +13,7 @@ from services.hand_tracker.training import fit_force, fit_gesture, synthetic_ses
 
 
 def evaluate_synthetic(train_seed: int = 1, test_seed: int = 2, block: int = 5, stable: int = 3) -> dict:
-    from services.acquisition.scenario import load_scenario
+    from common.world.scenario import load_scenario
     from services.hand_tracker.force import Logarithmic
 
     train = synthetic_session(seed=train_seed)
@@ -41,7 +41,7 @@ def evaluate_synthetic(train_seed: int = 1, test_seed: int = 2, block: int = 5, 
                 delays.append((t_idx[j] - t_idx[c]) / test.rate_hz * 1e3)
                 break
     # fatigue hold: the last 10 s of the 15 s constant-force hold
-    from services.acquisition.scenario import Script
+    from common.world.scenario import Script
 
     script = Script(load_scenario("reach_grasp_lift"), loop=False)
     k = [p.name for p in script.scenario.phases].index("hold_constant")

@@ -8,8 +8,9 @@ one clear line.
 from __future__ import annotations
 
 import threading
+from pathlib import Path
 
-from common import keys
+from common import streams
 from common.messages import EmgBlock, HandIntent, Header
 from common.service import Service
 from services.hand_tracker.config import HandTrackerConfig
@@ -23,6 +24,12 @@ class HandTrackerService(Service[HandTrackerConfig]):
 
     def start(self) -> None:
         c = self.config
+        if c.train_if_missing and not (Path(c.gesture_model).exists() or Path(c.force_model).exists()):
+            # a first run (a fresh install, an empty folder) has no models yet: make the synthetic
+            # ones `myolink train` would, so the main job runs; a person's come from `train --live`
+            self.log.warning("no models at %s, %s: training on a synthetic cued session first",
+                             c.gesture_model, c.force_model)  # fmt: skip
+            self._fit_and_save(seed=1)
         gesture = GestureModel.load(c.gesture_model, c.n_channels)
         force = ForceModel.load(c.force_model, c.n_channels, rate_hz=gesture.rate_hz)
         self.decoder = IntentDecoder(gesture, force, vote=c.vote)
@@ -31,20 +38,20 @@ class HandTrackerService(Service[HandTrackerConfig]):
         self._stale = True
         self._seen_s = 0.0
         self.last_intent: HandIntent | None = None
-        self._pub = self.bus.publisher(keys.HAND_INTENT)
-        self.bus.serve(keys.ctl(self.name, "train"), self._ctl_train)
+        self._pub = self.bus.publisher(streams.HAND_INTENT)
+        self.bus.answer("train", self._ctl_train)
         self._training: threading.Thread | None = None
-        self._sub = self.bus.subscribe(keys.EMG, EmgBlock, self._on_emg)
+        self._sub = self.bus.subscribe(streams.EMG, self._on_emg)
 
     def _on_emg(self, msg: EmgBlock) -> None:
         block = msg.array()
         if block.shape[1] != self.config.n_channels:
-            self.bus.reject("channels", keys.EMG, ModelError(
+            self.bus.reject("channels", streams.EMG.name, ModelError(
                 f"block has {block.shape[1]} channels, the models expect {self.config.n_channels}"))  # fmt: skip
             return
         if abs(msg.rate_hz - self.rate_hz) > 1e-6 * self.rate_hz:
             self.bus.reject(
-                "rate", keys.EMG, f"block at {msg.rate_hz} Hz, models trained at {self.rate_hz} Hz"
+                "rate", streams.EMG.name, f"block at {msg.rate_hz} Hz, models trained at {self.rate_hz} Hz"
             )
             return
         with self._lock:
@@ -82,20 +89,24 @@ class HandTrackerService(Service[HandTrackerConfig]):
             "force_model": self.config.force_model,
         }
 
-    def _train(self, seed: int) -> None:
+    def _fit_and_save(self, seed: int) -> tuple[GestureModel, ForceModel]:
         from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
 
         session = synthetic_session(seed=seed, n_channels=self.config.n_channels)
         gesture, force = fit_gesture(session), fit_force(session)
         gesture.save(self.config.gesture_model)
         force.save(self.config.force_model)
+        return gesture, force
+
+    def _train(self, seed: int) -> None:
+        gesture, force = self._fit_and_save(seed)
         with self._lock:
             self.decoder = IntentDecoder(gesture, force, vote=self.config.vote)
         self.bus.counters.add("trainings")
         self.log.info("retrained on a synthetic cued session (seed %d) and swapped the models in", seed)
 
-    def step(self, now_ns: int) -> None:
-        age = self._sub.age_ns(now_ns)
+    def step(self, now: int) -> None:
+        age = self._sub.age_ns(now)
         stale = age is None or age > self.config.max_input_age_ms * 1e6
         if stale and not self._stale:
             self.log.warning("sEMG input stale: no intents until it returns")

@@ -42,7 +42,7 @@ def cued_protocol(classes=("power", "pinch", "open"), hold_s: float = 3.0, rest_
 
 
 def protocol_scenario(cues: list[Cue], rest_s: float = 3.0):
-    from services.acquisition.scenario import Phase, Scenario
+    from common.world.scenario import Phase, Scenario
 
     phases = [Phase(name="rest_0", duration_s=cues[0].start_s, gesture="rest")]
     for i, c in enumerate(cues):
@@ -63,7 +63,7 @@ class Session:
 
 def synthetic_session(seed: int = 0, n_channels: int = 8, rate_hz: float = 1000.0, scenario=None,
                       **synthetic_overrides) -> Session:  # fmt: skip
-    from services.acquisition.operator import SyntheticConfig, SyntheticOperator
+    from common.world.operator import SyntheticConfig, SyntheticOperator
 
     cfg = SyntheticConfig(seed=seed, loop=False)
     cfg.emg.n_channels, cfg.emg.rate_hz = n_channels, rate_hz

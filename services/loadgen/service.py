@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from common import streams
 from common.messages import Header, NDArray, Probe
 from common.service import Service
 from services.loadgen.config import LoadgenConfig
@@ -14,7 +15,7 @@ class LoadgenService(Service[LoadgenConfig]):
     config_type = LoadgenConfig
 
     def start(self) -> None:
-        self._pub = self.bus.publisher(self.config.stream)
+        self._pub = self.bus.publisher(streams.lookup(self.config.stream))
         self._rng = np.random.default_rng(self.config.seed)
         if self.config.wait_for_subscriber_s > 0 and not self._pub.wait_matched(
             self.config.wait_for_subscriber_s
@@ -25,6 +26,6 @@ class LoadgenService(Service[LoadgenConfig]):
                 self.config.wait_for_subscriber_s,
             )
 
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         values = self._rng.standard_normal(self.config.payload_shape).astype(np.float32)
-        self._pub.put(Probe(header=Header(stamp_ns=now_ns), payload=NDArray.from_numpy(values)))
+        self._pub.put(Probe(header=Header(stamp_ns=now), payload=NDArray.from_numpy(values)))

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import keys
+from common import keys, streams
 from common.mcap_io import McapReader
 from common.messages import ProsthesisState
 
@@ -17,7 +17,7 @@ def prosthesis_report(recording: str | Path) -> dict:
     states = 0
     faults: set[str] = set()
     for m in McapReader(recording).messages():
-        if keys.stream_of(m.key)[1] != keys.PROSTHESIS_STATE:
+        if keys.stream_of(m.key)[1] != streams.PROSTHESIS_STATE.name:
             continue
         s: ProsthesisState = m.decode()
         states += 1

@@ -14,8 +14,7 @@ import threading
 
 import numpy as np
 
-from common import keys
-from common.clock import now_ns
+from common import streams
 from common.errors import UserError
 from common.messages import HandIntent, Header, ProsthesisState
 from common.service import Service
@@ -51,10 +50,10 @@ class ProsthesisService(Service[ProsthesisConfig]):
         self.hand_mode = "hold"
         self._flags: set[str] = set()
         self._readings = self.hand.read()
-        self._pub = self.bus.publisher(keys.PROSTHESIS_STATE)
-        self._intents = self.bus.subscribe(keys.HAND_INTENT, HandIntent, self._on_intent)
-        self.bus.serve(keys.ctl(self.name, "mode"), self._ctl_mode)
-        self.bus.serve(keys.ctl(self.name, "sensor_fault"), self._ctl_sensor_fault)
+        self._pub = self.bus.publisher(streams.PROSTHESIS_STATE)
+        self._intents = self.bus.subscribe(streams.HAND_INTENT, self._on_intent)
+        self.bus.answer("mode", self._ctl_mode)
+        self.bus.answer("sensor_fault", self._ctl_sensor_fault)
 
     def _on_intent(self, msg: HandIntent) -> None:
         with self._lock:
@@ -80,15 +79,15 @@ class ProsthesisService(Service[ProsthesisConfig]):
             self.hand.faults[finger, phalanx] = kind
         return {"finger": self.controller.names[finger], "phalanx": phalanx, "kind": kind}
 
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         c = self.config
         with self._lock:
             intent, new, self._intent_new = self._intent, self._intent_new, False
-        age = self._intents.age_ns(now_ns)
+        age = self._intents.age_ns(now)
         if intent is not None and age is not None and age < c.max_intent_age_ms * 1e6:
             self.hand_mode = "tracking"
             if new:
-                self._applied, self._applied_ns = intent, now_ns
+                self._applied, self._applied_ns = intent, now
                 self._set_targets(intent)
         elif self.hand_mode != "hold":
             self.hand_mode = "hold"  # keep the grip as it is: targets unchanged
@@ -122,7 +121,9 @@ class ProsthesisService(Service[ProsthesisConfig]):
 
     def _publish(self, u: np.ndarray, solve_s: float) -> None:
         intent = self._applied
-        header = Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=now_ns())
+        header = (
+            Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=self.bus.clock())
+        )
         r = self._readings
         self._pub.put(
             ProsthesisState(

@@ -13,12 +13,13 @@ import time
 import msgspec
 import zenoh
 
-from common import keys
+from common import streams
 from common.clock import now_ns
 from common.clocksync import measure
 from common.mcap_io import McapWriter
-from common.messages import ClockOffsets, CorruptFrame, any_decoder, unframe
+from common.messages import ClockOffsets, CorruptFrame, unframe
 from common.service import Service
+from common.streams import any_decoder
 from services.recorder.config import RecorderConfig
 
 
@@ -38,7 +39,7 @@ class RecorderService(Service[RecorderConfig]):
         self._stop_clock = threading.Event()
         if self.config.clock_period_s > 0:
             self.bus.watch_alive(lambda svc, up, _t: self._alive.add(svc) if up else self._alive.discard(svc))
-            self._offsets = self.bus.publisher(keys.CLOCK_OFFSETS)
+            self._offsets = self.bus.publisher(streams.CLOCK_OFFSETS)
             self._clock_thread = threading.Thread(target=self._measure_clocks, name="clocksync", daemon=True)
             self._clock_thread.start()
 
@@ -76,9 +77,9 @@ class RecorderService(Service[RecorderConfig]):
             self.writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, h.stamp_ns, h.seq)
             counters.add("written")
 
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         self._write_pending()
-        self.writer.maybe_flush(now_ns)
+        self.writer.maybe_flush(now)
 
     def gauges(self) -> dict[str, float]:
         return {"queue_depth": float(len(self._queue))}

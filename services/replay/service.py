@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+from common import streams
 from common.bus import Publisher
 from common.clock import now_ns
 from common.errors import UserError
+from common.messages import Message
 from common.playback import Player
 from common.service import Service
+from common.streams import Stream
 from services.replay.config import ReplayConfig
+
+
+def replayed(name: str) -> Stream:
+    """The table's stream for a recorded name; a stream the table does not know (an older
+    recording, a benchmark's) is replayed as it was, untyped: its payloads are not re-encoded."""
+    try:
+        return streams.lookup(name)
+    except KeyError:
+        return Stream(name, Message, writer="replay")
 
 
 class ReplayService(Service[ReplayConfig]):
@@ -22,11 +34,11 @@ class ReplayService(Service[ReplayConfig]):
         self.player.start(now_ns() + int(c.start_delay_s * 1e9))
         self._publishers: dict[str, Publisher] = {}
 
-    def step(self, now_ns: int) -> None:
-        for stream, payload in self.player.due(now_ns):
+    def step(self, now: int) -> None:
+        for stream, payload in self.player.due(now):
             pub = self._publishers.get(stream)
             if pub is None:
-                pub = self._publishers[stream] = self.bus.publisher(stream)
+                pub = self._publishers[stream] = self.bus.publisher(replayed(stream))
             pub.put_encoded(payload)
         if self.player.finished:
             if self.player.error:

@@ -21,7 +21,7 @@ def bench_robot(n: int = 0, target_noise_deg: float = 0.0, seed: int = 0) -> dic
     `target_noise_deg` adds white noise to each 100 Hz joint target (and 10× that, in per cent,
     to the grasp force), to see how the grasp stands a noisy tracker: the result then also
     holds each phase's peak grasp force (the fingertips' contact forces summed) and whether the cylinder was lifted."""
-    from services.acquisition.scenario import Script, load_scenario
+    from common.world.scenario import Script, load_scenario
     from services.robot.sim import RobotSim
 
     sim = RobotSim()

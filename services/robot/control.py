@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.robot.model import (
+from common.arm_model import VELOCITY_LIMIT_RAD_S
+from services.robot.mjcf import (
     FINGER_TORQUE_NM,
     FINGERS,
     JOINT_RANGE_RAD,
     TORQUE_LIMIT_NM,
-    VELOCITY_LIMIT_RAD_S,
 )
 
 KP = np.array([400, 400, 200, 200, 60, 60, 30.0])

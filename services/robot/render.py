@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from common import keys
+from common import keys, streams
 from common.errors import UserError
 from common.mcap_io import McapReader
 
@@ -22,9 +22,13 @@ def render_recording(path: str | Path, out_dir: str | Path, every_s: float = 0.5
 
     from services.robot.sim import RobotSim
 
-    states = [m.decode() for m in McapReader(path).messages() if keys.stream_of(m.key)[1] == keys.ROBOT_STATE]
+    states = [
+        m.decode()
+        for m in McapReader(path).messages()
+        if keys.stream_of(m.key)[1] == streams.ROBOT_STATE.name
+    ]
     if not states:
-        raise UserError(f"{path}: no {keys.ROBOT_STATE} messages to render")
+        raise UserError(f"{path}: no {streams.ROBOT_STATE.name} messages to render")
     picked, last = [], None
     for s in states:
         if last is None or (s.header.stamp_ns - last) / 1e9 >= every_s:

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from common import keys
+from common import keys, streams
+from common.arm_model import VELOCITY_LIMIT_RAD_S
 from common.latency import analyse
 from common.mcap_io import McapReader
 from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
-from services.robot.model import VELOCITY_LIMIT_RAD_S
 
 
 def task_report(recording: str | Path) -> dict:
@@ -24,18 +24,18 @@ def task_report(recording: str | Path) -> dict:
     intents: list[HandIntent] = []
     for m in McapReader(recording).messages():
         _, stream = keys.stream_of(m.key)
-        if stream == keys.TRUTH_ARM:
+        if stream == streams.TRUTH_ARM.name:
             msg: ArmTruth = m.decode()
             truth_t.append(msg.header.stamp_ns)
             truth_q.append(msg.joint_rad)
-        elif stream == keys.TRUTH_HAND:
+        elif stream == streams.TRUTH_HAND.name:
             h: HandTruth = m.decode()
             hand_t.append(h.header.stamp_ns)
             hand_f.append(h.force_n)
             hand_g.append(h.gesture)
-        elif stream == keys.ROBOT_STATE:
+        elif stream == streams.ROBOT_STATE.name:
             states.append(m.decode())
-        elif stream == keys.HAND_INTENT:
+        elif stream == streams.HAND_INTENT.name:
             intents.append(m.decode())
     report: dict = {}
     if states:
@@ -84,7 +84,16 @@ def task_report(recording: str | Path) -> dict:
         "per_hop_ms": {
             k: v["hops"]
             for k, v in lat["streams"].items()
-            if k in (keys.ROBOT_STATE, keys.PROSTHESIS_STATE, keys.HAND_INTENT, keys.JOINT_TARGET)
+            if k
+            in {
+                s.name
+                for s in (
+                    streams.ROBOT_STATE,
+                    streams.PROSTHESIS_STATE,
+                    streams.HAND_INTENT,
+                    streams.JOINT_TARGET,
+                )
+            }
         },
         "clock": lat["clock"],
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.robot.model import build, site_pose
+from services.robot.mjcf import build, site_pose
 
 SCENARIO = "reach_grasp_lift"  # whose reach postures place the objects
 
@@ -15,7 +15,7 @@ def reach_posture(phase: str) -> np.ndarray:
     """A reach phase's arm posture, read from the scenario file (one copy of each posture): palm
     vertical, fingers level, so a standing object slides in between fingers and thumb when the
     hand comes down."""
-    from services.acquisition.scenario import load_scenario
+    from common.world.scenario import load_scenario
 
     ph = next(p for p in load_scenario(SCENARIO).phases if p.name == phase)
     return np.array(ph.posture_rad)

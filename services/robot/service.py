@@ -12,8 +12,7 @@ import threading
 
 import numpy as np
 
-from common import keys
-from common.clock import now_ns
+from common import streams
 from common.messages import HandIntent, Header, JointTarget, RobotState
 from common.service import Service
 from services.robot.config import RobotConfig
@@ -51,10 +50,10 @@ class RobotService(Service[RobotConfig]):
                         "released_on_pedestal": 0.0, "pinch_held_s": 0.0, "cube_dropped": 0.0}  # fmt: skip
         self._flags: set[str] = set()
         self._recovering_since = 0
-        self._started_ns = now_ns()
-        self._pub = self.bus.publisher(keys.ROBOT_STATE)
-        self._targets = self.bus.subscribe(keys.JOINT_TARGET, JointTarget, self._on_target)
-        self._intents = self.bus.subscribe(keys.HAND_INTENT, HandIntent, self._on_intent)
+        self._started_ns = self.bus.clock()
+        self._pub = self.bus.publisher(streams.ROBOT_STATE)
+        self._targets = self.bus.subscribe(streams.JOINT_TARGET, self._on_target)
+        self._intents = self.bus.subscribe(streams.HAND_INTENT, self._on_intent)
 
     def _on_target(self, msg: JointTarget) -> None:
         with self._lock:
@@ -65,28 +64,28 @@ class RobotService(Service[RobotConfig]):
             self._intent, self._intent_new = msg, True
 
     # -- the 1 kHz step ---------------------------------------------------------------------------
-    def step(self, now_ns: int) -> None:
+    def step(self, now: int) -> None:
         """Run as many 1 ms physics steps as wall time asks for (at most MAX_CATCH_UP), so the
         simulation keeps real time even when the OS delays a tick on a loaded machine."""
-        due = int((now_ns - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
+        due = int((now - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
         if due > MAX_CATCH_UP:
             self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
             self._step_count += due - MAX_CATCH_UP
             due = MAX_CATCH_UP
         for _ in range(max(due, 0)):
-            self._tick(now_ns)
+            self._tick(now)
 
-    def _tick(self, now_ns: int) -> None:
+    def _tick(self, now: int) -> None:
         c = self.config
         sim = self.sim
         with self._lock:
             target, new_target, self._target_new = self._target, self._target_new, False
             intent, new_intent, self._intent_new = self._intent, self._intent_new, False
-        arm_age = self._targets.age_ns(now_ns)
+        arm_age = self._targets.age_ns(now)
         if target is not None and arm_age is not None and arm_age < c.max_target_age_ms * 1e6:
             if new_target:
                 sim.reference.update(np.array(target.joint_rad), sim.time)
-                self._applied_arm, self._arm_applied_ns = target, now_ns
+                self._applied_arm, self._arm_applied_ns = target, now
             self.arm_mode = "tracking"
         elif self.arm_mode != "hold":
             self.arm_mode = "hold"
@@ -98,21 +97,21 @@ class RobotService(Service[RobotConfig]):
         # the commanded position never moves faster than the joint limits (smooth recovery)
         q_ref, qd_ref = sim.reference.at(sim.time)
         self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step, self._max_step)
-        self._hand(intent, new_intent, now_ns)
+        self._hand(intent, new_intent, now)
         sim.step_to(self.q_cmd, qd_ref, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
         self._step_count += 1
         if self._step_count % self._steps_per_state == 0:
             self._track_outcome()
-            self._publish(now_ns)
+            self._publish(now)
 
-    def _hand(self, intent: HandIntent | None, new: bool, now_ns: int) -> None:
+    def _hand(self, intent: HandIntent | None, new: bool, now: int) -> None:
         c = self.config
-        age = self._intents.age_ns(now_ns)
+        age = self._intents.age_ns(now)
         holding = self.gesture in ("power", "pinch")
         fresh = intent is not None and age is not None and age < c.max_intent_age_ms * 1e6
         if fresh and self.hand_mode == "hold" and holding and not self._recovering_since:
-            self._recovering_since = now_ns  # intents are back: trust them only once they are steady
-        recovering = bool(self._recovering_since) and now_ns - self._recovering_since < c.recovery_s * 1e9
+            self._recovering_since = now  # intents are back: trust them only once they are steady
+        recovering = bool(self._recovering_since) and now - self._recovering_since < c.recovery_s * 1e9
         if fresh and recovering and intent.gesture not in ("power", "pinch"):
             # a restarted hand tracker's first decisions come from half-filled windows:
             # a release only counts once it persists past the recovery window
@@ -121,7 +120,7 @@ class RobotService(Service[RobotConfig]):
             self._recovering_since = 0
             self.hand_mode = "tracking"
             if new:
-                self._applied_intent, self._hand_applied_ns = intent, now_ns
+                self._applied_intent, self._hand_applied_ns = intent, now
             self.gesture = intent.gesture
             wanted = c.k_h * intent.force_n if intent.gesture in ("power", "pinch") else 0.0
             limit = GRASP_LIMIT_N.get(intent.gesture, 0.0)
@@ -162,11 +161,11 @@ class RobotService(Service[RobotConfig]):
         if float(sim.object_pos("cube")[2]) < self._z0["cube"] - 0.01:  # off its pedestal
             o["cube_dropped"] = 1.0
 
-    def _publish(self, now_ns: int) -> None:
+    def _publish(self, now: int) -> None:
         sim = self.sim
         tips = sim.fingertip_forces()
         intent = self._applied_intent
-        header = Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=now_ns)
+        header = Header.derived_from(intent.header) if intent is not None else Header(stamp_ns=now)
         if sim.last_clamped.any():
             self._flags.add("torque_clamped")
         if sim.crushing:
@@ -198,7 +197,7 @@ class RobotService(Service[RobotConfig]):
         return "ok" if self.arm_mode == "tracking" and self.hand_mode == "tracking" else "degraded"
 
     def gauges(self) -> dict[str, float]:
-        wall_s = max((now_ns() - self._started_ns) / 1e9, 1e-9)
+        wall_s = max((self.bus.clock() - self._started_ns) / 1e9, 1e-9)
         return {**self.outcome, "desired_force_n": self.force_cmd, "sim_time_s": self.sim.time,
                 "sim_vs_wall": self.sim.time / wall_s,
                 "crush_guard_trips": self.sim.crush_guard.trips}  # fmt: skip

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from services.robot.control import CrushGuard, Reference, arm_torque, hand_torque
-from services.robot.model import FINGERS
+from services.robot.mjcf import FINGERS
 from services.robot.scene import build_scene
 
 NO_VELOCITY = np.zeros(7)

@@ -15,8 +15,9 @@ import msgspec
 import numpy as np
 
 from common import keys
-from common.messages import TYPES_BY_NAME, CorruptFrame, EmgBlock, any_decoder, json_schema, unframe
+from common.messages import CorruptFrame, EmgBlock, json_schema, unframe
 from common.service import Service
+from common.streams import TYPES_BY_NAME, any_decoder
 from services.view.config import ViewConfig
 
 EMG_VIEW = "view/emg"
@@ -53,12 +54,12 @@ class ViewService(Service[ViewConfig]):
             ch = self._channels[topic] = self._fg.Channel(topic, schema=schema, message_encoding="json")
         return ch
 
-    def step(self, now_ns_: int) -> None:
+    def step(self, now: int) -> None:
         counters = self.bus.counters
         while self._queue:
             key, payload = self._queue.popleft()
             counters.add("received")
-            if self._min_gap_ns and now_ns_ - self._last_ns.get(key, 0) < self._min_gap_ns:
+            if self._min_gap_ns and now - self._last_ns.get(key, 0) < self._min_gap_ns:
                 counters.add("thinned")
                 continue
             try:
@@ -66,12 +67,12 @@ class ViewService(Service[ViewConfig]):
             except (CorruptFrame, msgspec.DecodeError, msgspec.ValidationError) as e:
                 self.bus.reject("decode", key, e)
                 continue
-            self._last_ns[key] = now_ns_
+            self._last_ns[key] = now
             type_name = type(msg).__name__
-            self._channel(key, type_name).log(msgspec.json.encode(msg), log_time=now_ns_)
+            self._channel(key, type_name).log(msgspec.json.encode(msg), log_time=now)
             counters.add("forwarded")
             if isinstance(msg, EmgBlock):
-                self._emg_view(key, msg, now_ns_)
+                self._emg_view(key, msg, now)
 
     def _emg_view(self, key: str, msg: EmgBlock, t: int) -> None:
         rig, _ = keys.stream_of(key)

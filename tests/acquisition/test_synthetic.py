@@ -10,8 +10,8 @@ from scipy import signal
 
 from common.arm_model import SEGMENTS, segment_orientations
 from common.rotations import angle_between, matrix_to_quat, quat_to_matrix
-from services.acquisition.emg_model import EmgGenerator, EmgModelConfig
-from services.acquisition.operator import SyntheticConfig, SyntheticOperator
+from common.world.emg import EmgGenerator, EmgModelConfig
+from common.world.operator import SyntheticConfig, SyntheticOperator
 
 FS = 1000.0
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from common import keys
+from common import streams
 from common.messages import EmgBlock, ImuSample
 from services.acquisition.config import AcquisitionConfig
 from services.acquisition.sources import SyntheticSource
@@ -14,9 +14,9 @@ MS = 1_000_000
 def collect(src: SyntheticSource, now_ns: int) -> tuple[list[EmgBlock], list[ImuSample]]:
     blocks, imus = [], []
     for stream, msg in src.due(now_ns):
-        if stream == keys.EMG:
+        if stream == streams.EMG:
             blocks.append(msg)
-        elif stream == keys.imu("hand"):
+        elif stream == streams.IMU.at("hand"):
             imus.append(msg)
     return blocks, imus
 

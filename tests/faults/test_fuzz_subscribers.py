@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from common import keys
+from common import keys, streams
 from common.messages import (
     CalibrationCue,
     EmgBlock,
@@ -21,8 +21,6 @@ from common.messages import (
     ImuSample,
     JointTarget,
     NDArray,
-    ProsthesisState,
-    RobotState,
     encode,
     frame,
 )
@@ -33,21 +31,21 @@ INF, NAN = float("inf"), float("nan")
 
 INPUTS = {  # service → (stream, messages that must be rejected, extreme but valid messages)
     "robot": [
-        (keys.JOINT_TARGET, [JointTarget(joint_rad=[NAN] * 7), JointTarget(joint_rad=[0.0] * 6),
+        (streams.JOINT_TARGET, [JointTarget(joint_rad=[NAN] * 7), JointTarget(joint_rad=[0.0] * 6),
                              JointTarget(joint_rad=[INF] * 7)], [JointTarget(joint_rad=[1e6] * 7)]),
-        (keys.HAND_INTENT, [HandIntent(gesture="power", force_n=NAN), HandIntent(gesture="fist", force_n=1.0),
+        (streams.HAND_INTENT, [HandIntent(gesture="power", force_n=NAN), HandIntent(gesture="fist", force_n=1.0),
                             HandIntent(gesture="power", force_n=-1.0)], [HandIntent(gesture="power", force_n=1e12)]),
     ],
     "prosthesis": [
-        (keys.HAND_INTENT, [HandIntent(gesture="pinch", force_n=INF)], [HandIntent(gesture="pinch", force_n=1e12)]),
+        (streams.HAND_INTENT, [HandIntent(gesture="pinch", force_n=INF)], [HandIntent(gesture="pinch", force_n=1e12)]),
     ],
     "arm_tracker": [
-        (keys.imu("hand"), [ImuSample(segment="hand", quat_wxyz=[NAN, 0, 0, 1]),
+        (streams.IMU.at("hand"), [ImuSample(segment="hand", quat_wxyz=[NAN, 0, 0, 1]),
                             ImuSample(segment="hand", quat_wxyz=[1e300, 0, 0, 0])], []),
-        (keys.CUE, [], [CalibrationCue(posture=10**9)]),
+        (streams.CUE, [], [CalibrationCue(posture=10**9)]),
     ],
     "hand_tracker": [
-        (keys.EMG, [EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(np.full((5, 8), np.nan, np.float32)))],
+        (streams.EMG, [EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(np.full((5, 8), np.nan, np.float32)))],
          [EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(np.full((5, 8), 3e38, np.float32)))]),
     ],
 }  # fmt: skip
@@ -58,15 +56,15 @@ def test_fuzzed_inputs_are_counted_and_never_crash_the_service(service, hub, tra
     models = trained_models
     alive = alive_set(hub)
     outputs: list = []
-    hub.bus.subscribe(keys.ROBOT_STATE, RobotState, outputs.append)
-    hub.bus.subscribe(keys.PROSTHESIS_STATE, ProsthesisState, outputs.append)
+    hub.bus.subscribe(streams.ROBOT_STATE, outputs.append)
+    hub.bus.subscribe(streams.PROSTHESIS_STATE, outputs.append)
     extra = [f'hand_tracker.gesture_model="{models / "gesture.json"}"',
              f'hand_tracker.force_model="{models / "force.json"}"']  # fmt: skip
     proc = hub.spawn(service, *extra, log=tmp_path / f"{service}.log")
     wait_until(lambda: service in alive, 30, f"{service} alive")
 
     def rejected() -> int:
-        answers = hub.bus.ask(keys.ctl(service, "status"), timeout_s=2)
+        answers = hub.bus.ask(service, "status", timeout_s=2)
         return (
             sum(v for k, v in answers[0]["counters"].items() if k.startswith("rejected.")) if answers else -1
         )
@@ -76,7 +74,7 @@ def test_fuzzed_inputs_are_counted_and_never_crash_the_service(service, hub, tra
     expected_bad = 0
     for stream, bad, extreme in INPUTS[service]:
         raw = hub.bus.session.declare_publisher(
-            keys.key(hub.rig, stream), congestion_control=zenoh.CongestionControl.BLOCK
+            keys.key(hub.rig, stream.name), congestion_control=zenoh.CongestionControl.BLOCK
         )
         payloads = [rng.randbytes(rng.randint(0, 400)) for _ in range(2000)]
         payloads += [frame(msgspec.msgpack.encode(Health(service="x", status="ok"))),  # the wrong schema

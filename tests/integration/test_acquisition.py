@@ -11,7 +11,7 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
-from common import keys
+from common import streams
 from common.mcap_io import McapReader, verify
 from common.messages import EmgBlock
 from tests.procs import REPO, SHARED_DATA, alive_set, stop, wait_until
@@ -47,7 +47,7 @@ def test_up_with_the_synthetic_operator_for_60s_keeps_rate_and_loses_nothing(tmp
     emg_t, emg_n = [], []
     imu_t = defaultdict(list)
     for m in reader.messages():
-        if m.key.endswith(keys.EMG):
+        if m.key.endswith(streams.EMG):
             emg_t.append(m.log_time_ns)
             emg_n.append(m.decode().samples.shape[0])
         elif "/sensors/imu/" in m.key:
@@ -90,7 +90,7 @@ def test_grip_force_recordings_go_through_zenoh_into_mcap_bit_identical(hub, tmp
     stop(rec)
     blocks: dict[str, list[np.ndarray]] = defaultdict(list)
     for m in McapReader(out).messages():
-        if m.key.endswith(keys.EMG):
+        if m.key.endswith(streams.EMG):
             msg = m.decode()
             assert isinstance(msg, EmgBlock)
             blocks[msg.source].append(msg.array())
@@ -114,7 +114,7 @@ def test_live_lsl_samples_are_published_and_nan_is_zeroed_and_flagged(hub, tmp_p
     name = f"myolink-test-emg-{time.monotonic_ns()}"
     outlet = pylsl.StreamOutlet(pylsl.StreamInfo(name, "EMG", 4, 1000, "float32", name))
     got: list[EmgBlock] = []
-    hub.bus.subscribe(keys.EMG, EmgBlock, got.append)
+    hub.bus.subscribe(streams.EMG, got.append)
     alive = alive_set(hub)
     hub.spawn(
         "acquisition",

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from common import keys
+from common import streams
 from common.arm_model import SEGMENTS, segment_orientations
 from common.clock import now_ns
 from common.messages import Header, ImuSample, JointTarget
@@ -22,10 +22,9 @@ pytestmark = pytest.mark.integration
 def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_path):
     truth: list = []
     targets: list[JointTarget] = []
-    from common.messages import ArmTruth
 
-    hub.bus.subscribe(keys.TRUTH_ARM, ArmTruth, truth.append)
-    hub.bus.subscribe(keys.JOINT_TARGET, JointTarget, targets.append)
+    hub.bus.subscribe(streams.TRUTH_ARM, truth.append)
+    hub.bus.subscribe(streams.JOINT_TARGET, targets.append)
     alive = alive_set(hub)
     cal_file = tmp_path / "cal.json"
     hub.spawn("arm_tracker", f'arm_tracker.calibration_file="{cal_file}"', log=tmp_path / "arm.log")
@@ -45,18 +44,18 @@ def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_
     print(f"\nlive joint RMSE per joint (deg): {np.round(rmse, 2)}")
     assert len(err) > 400 and rmse.max() < 3.0
     # provenance: each target carries the four IMU samples' origins
-    assert {o.stream for o in targets[-1].header.origin} == {keys.imu(s) for s in SEGMENTS}
+    assert {o.stream for o in targets[-1].header.origin} == {streams.IMU.at(s).name for s in SEGMENTS}
 
 
 def test_stale_imu_stops_joint_targets_marks_degraded_and_recovers(hub, tmp_path):
     cal_file = tmp_path / "identity.json"
     cal_file.write_text(json.dumps(Calibration.identity().to_json()))
     targets: list[JointTarget] = []
-    hub.bus.subscribe(keys.JOINT_TARGET, JointTarget, targets.append)
+    hub.bus.subscribe(streams.JOINT_TARGET, targets.append)
     alive = alive_set(hub)
     proc = hub.spawn("arm_tracker", f'arm_tracker.calibration_file="{cal_file}"', log=tmp_path / "arm.log")
     wait_until(lambda: "arm_tracker" in alive, 20, "arm tracker alive")
-    pubs = {s: hub.bus.publisher(keys.imu(s)) for s in SEGMENTS}
+    pubs = {s: hub.bus.publisher(streams.IMU.at(s)) for s in SEGMENTS}
     q = np.array([0.2, -0.5, 0.1, 1.0, 0.1, 0.2, 0.0])
     links = segment_orientations(np.eye(3), q)
 
@@ -73,7 +72,7 @@ def test_stale_imu_stops_joint_targets_marks_degraded_and_recovers(hub, tmp_path
         time.sleep(0.01)
 
     def status():
-        answers = hub.bus.ask(keys.ctl("arm_tracker", "status"), timeout_s=2)
+        answers = hub.bus.ask("arm_tracker", "status", timeout_s=2)
         return answers[0] if answers else {}
 
     for _ in range(150):

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from common import keys
+from common import streams
 from common.clock import now_ns
 from common.messages import EmgBlock, HandIntent, Header, NDArray
 from tests.procs import REPO, alive_set, wait_until
@@ -24,7 +24,7 @@ def model_files(trained_models):
 
 def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, model_files):
     intents: list[HandIntent] = []
-    hub.bus.subscribe(keys.HAND_INTENT, HandIntent, intents.append)
+    hub.bus.subscribe(streams.HAND_INTENT, intents.append)
     alive = alive_set(hub)
     g, f = model_files
     hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"',
@@ -36,7 +36,7 @@ def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, mode
     assert len(intents) / span_s >= 100.0
     assert all(np.isfinite(i.force_n) and 0 <= i.force_n <= 35 for i in intents)
     assert {"open", "power"} <= {i.gesture for i in intents}
-    assert intents[-1].header.origin[0].stream == keys.EMG
+    assert intents[-1].header.origin[0].stream == streams.EMG
 
 
 def test_a_dead_channel_shows_in_health(hub, tmp_path, model_files):
@@ -44,7 +44,7 @@ def test_a_dead_channel_shows_in_health(hub, tmp_path, model_files):
     g, f = model_files
     hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"')
     wait_until(lambda: "hand_tracker" in alive, 30, "hand tracker alive")
-    pub = hub.bus.publisher(keys.EMG)
+    pub = hub.bus.publisher(streams.EMG)
     rng = np.random.default_rng(0)
     for _ in range(600):
         x = (0.05 * rng.standard_normal((5, 8))).astype(np.float32)
@@ -53,7 +53,7 @@ def test_a_dead_channel_shows_in_health(hub, tmp_path, model_files):
         time.sleep(0.004)
 
     def health():
-        a = hub.bus.ask(keys.ctl("hand_tracker", "status"), timeout_s=2)
+        a = hub.bus.ask("hand_tracker", "status", timeout_s=2)
         return a[0] if a else {}
 
     wait_until(lambda: any("flat" in n for n in health().get("notes", [])), 10, "flat channel reported")
@@ -89,11 +89,11 @@ def test_remote_training_over_ctl_saves_and_swaps_the_models(hub, tmp_path, mode
     alive = alive_set(hub)
     hub.spawn("hand_tracker", f'hand_tracker.gesture_model="{g}"', f'hand_tracker.force_model="{f}"')
     wait_until(lambda: "hand_tracker" in alive, 30, "hand tracker alive")
-    [answer] = hub.bus.ask(keys.ctl("hand_tracker", "train"), {"source": "synthetic", "seed": 3}, timeout_s=5)
+    [answer] = hub.bus.ask("hand_tracker", "train", {"source": "synthetic", "seed": 3}, timeout_s=5)
     assert answer["training"] is True
 
     def trainings() -> int:
-        a = hub.bus.ask(keys.ctl("hand_tracker", "status"), timeout_s=2)
+        a = hub.bus.ask("hand_tracker", "status", timeout_s=2)
         return a[0]["counters"].get("trainings", 0) if a else 0
 
     wait_until(lambda: trainings() == 1, 60, "training finished")

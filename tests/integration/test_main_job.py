@@ -12,10 +12,10 @@ import time
 import numpy as np
 import pytest
 
-from common import keys
+from common import streams
+from common.arm_model import VELOCITY_LIMIT_RAD_S
 from common.bus import Bus, BusConfig
 from common.messages import RobotState
-from services.robot.model import VELOCITY_LIMIT_RAD_S
 from tests.procs import REPO, read_events, wait_until
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -44,7 +44,7 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
         wait_until(lambda: event(events, "alive", "acquisition"), 60, "all services up")
         hub = event(events, "up")["hub"]
         bus = Bus(BusConfig(listen=["tcp/127.0.0.1:0"], connect=[hub]), rig="main", service="observer")
-        bus.subscribe(keys.ROBOT_STATE, RobotState, states.append)
+        bus.subscribe(streams.ROBOT_STATE, states.append)
         z0 = None
 
         def lift() -> float:

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from common import keys
+from common import streams
 from common.messages import HandIntent, ProsthesisState
 from tests.procs import alive_set, stop, wait_until
 
@@ -17,11 +17,11 @@ pytestmark = pytest.mark.integration
 
 def test_prosthesis_tracks_intent_force_clamps_switches_modes_and_holds_when_stale(hub, tmp_path):
     states: list[ProsthesisState] = []
-    hub.bus.subscribe(keys.PROSTHESIS_STATE, ProsthesisState, states.append)
+    hub.bus.subscribe(streams.PROSTHESIS_STATE, states.append)
     alive = alive_set(hub)
     proc = hub.spawn("prosthesis", 'prosthesis.object="sponge"', log=tmp_path / "prosthesis.log")
     wait_until(lambda: "prosthesis" in alive, 20, "prosthesis alive")
-    intents = hub.bus.publisher(keys.HAND_INTENT)
+    intents = hub.bus.publisher(streams.HAND_INTENT)
 
     def send(force: float, seconds: float, gesture: str = "power") -> None:
         end = time.monotonic() + seconds
@@ -30,7 +30,7 @@ def test_prosthesis_tracks_intent_force_clamps_switches_modes_and_holds_when_sta
             time.sleep(0.01)
 
     def status() -> dict:
-        answers = hub.bus.ask(keys.ctl("prosthesis", "status"), timeout_s=2)
+        answers = hub.bus.ask("prosthesis", "status", timeout_s=2)
         return answers[0] if answers else {}
 
     send(10.0, 4.0)  # power grasp at 10 N: 2 N per finger
@@ -47,9 +47,9 @@ def test_prosthesis_tracks_intent_force_clamps_switches_modes_and_holds_when_sta
     assert any("target_clamped" in s.flags for s in states[n:])
     assert max(max(s.true_force_n) for s in states[n:]) < 8.0 * 1.1  # never crushed
 
-    answer = hub.bus.ask(keys.ctl("prosthesis", "mode"), {"mode": "pid"})[0]
+    answer = hub.bus.ask("prosthesis", "mode", {"mode": "pid"})[0]
     assert answer["mode"] == "pid"
-    assert "error" in hub.bus.ask(keys.ctl("prosthesis", "mode"), {"mode": "bogus"})[0]
+    assert "error" in hub.bus.ask("prosthesis", "mode", {"mode": "bogus"})[0]
     n = len(states)
     send(10.0, 1.0)
     assert {s.mode for s in states[n + 5 :]} == {"pid"}
@@ -71,9 +71,7 @@ def test_prosthesis_tracks_intent_force_clamps_switches_modes_and_holds_when_sta
     wait_until(lambda: status().get("status") == "degraded", 5, "degraded while stale")
 
     send(10.0, 1.0)
-    hub.bus.ask(
-        keys.ctl("prosthesis", "sensor_fault"), {"finger": "index", "phalanx": 1, "kind": "saturated"}
-    )
+    hub.bus.ask("prosthesis", "sensor_fault", {"finger": "index", "phalanx": 1, "kind": "saturated"})
     send(10.0, 0.5)
     assert states[-1].phases[1] == "fault" and "sensor_fault" in states[-1].flags
     assert states[-1].phases[2] == "track"  # the other fingers carry on

@@ -84,7 +84,7 @@ def test_recorder_counts_10000_garbage_payloads_and_keeps_recording(hub, tmp_pat
         raw.put(frame(msgspec.msgpack.encode(bad)))
 
     def rejected() -> int:
-        answers = hub.bus.ask(keys.ctl("recorder", "status"), timeout_s=2)
+        answers = hub.bus.ask("recorder", "status", timeout_s=2)
         counters = answers[0]["counters"] if answers else {}
         return sum(v for k, v in counters.items() if k.startswith("rejected.")) if answers else -1
 
@@ -134,7 +134,7 @@ def test_latency_report_has_per_hop_figures(hub, tmp_path):
     gen = hub.spawn("loadgen", "loadgen.rate_hz=1000")
 
     def recorded() -> int:
-        answers = hub.bus.ask(keys.ctl("recorder", "status"), timeout_s=2)
+        answers = hub.bus.ask("recorder", "status", timeout_s=2)
         return answers[0]["counters"].get("written", 0) if answers else 0
 
     wait_until(

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from common import keys
+from common import streams
 from common.bus import Bus, BusConfig
 from common.messages import HandIntent, JointTarget, RobotState
 from common.security import init_credentials, password_file
@@ -86,25 +86,28 @@ def _drive_attempts(endpoint: str, credentials: Path) -> None:
     states: list[RobotState] = []
     with client(endpoint, credentials, "recorder") as watcher, client(endpoint, credentials, "prosthesis") as intruder, \
          client(endpoint, credentials, "hand_tracker") as hand, client(endpoint, credentials, "ctl") as operator:  # fmt: skip
-        watcher.subscribe(keys.ROBOT_STATE, RobotState, states.append)
+        watcher.subscribe(streams.ROBOT_STATE, states.append)
         wait_until(lambda: len(states) > 20, 30, "robot state through the router")
         for user_bus in (intruder, watcher):  # authenticated, but no right to these keys
-            intents, targets = user_bus.publisher(keys.HAND_INTENT), user_bus.publisher(keys.JOINT_TARGET)
+            intents, targets = (
+                user_bus.publisher(streams.HAND_INTENT),
+                user_bus.publisher(streams.JOINT_TARGET),
+            )
             for _ in range(50):
                 intents.put(HandIntent(gesture="power", force_n=30.0))
                 targets.put(JointTarget(joint_rad=[0.5] * 7))
                 time.sleep(0.01)
         time.sleep(0.3)
-        status = operator.ask(keys.ctl("robot", "status"))[0]
+        status = operator.ask("robot", "status")[0]
         assert status["counters"].get("received", 0) == 0, status["counters"]
         assert {s.gesture for s in states[-20:]} == {"open"} and states[-1].desired_force_n == 0.0
         assert states[-1].arm_mode == "hold"
-        legit = hand.publisher(keys.HAND_INTENT)
+        legit = hand.publisher(streams.HAND_INTENT)
         for _ in range(50):
             legit.put(HandIntent(gesture="power", force_n=10.0))
             time.sleep(0.01)
         wait_until(
             lambda: states[-1].gesture == "power" and states[-1].desired_force_n > 2.0, 5, "intent applied"
         )
-        assert operator.ask(keys.ctl("robot", "status"), timeout_s=2.0)  # the operator may ask
-        assert intruder.ask(keys.ctl("robot", "status"), timeout_s=1.0) == []  # the prosthesis may not
+        assert operator.ask("robot", "status", timeout_s=2.0)  # the operator may ask
+        assert intruder.ask("robot", "status", timeout_s=1.0) == []  # the prosthesis may not

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from common import keys
+from common import keys, streams
 from common.messages import EmgBlock, HandIntent, NDArray
 from common.supervisor import free_loopback_port
 from tests.procs import alive_set, stop, wait_until
@@ -39,14 +39,18 @@ def test_view_forwards_streams_to_foxglove_channels_named_like_the_recording(hub
     port = free_loopback_port()
     proc = hub.spawn("view", f"view.port={port}", log=tmp_path / "view.log")
     wait_until(lambda: "view" in alive, 20, "view alive")
-    emg, intent = hub.bus.publisher(keys.EMG), hub.bus.publisher(keys.HAND_INTENT)
+    emg, intent = hub.bus.publisher(streams.EMG), hub.bus.publisher(streams.HAND_INTENT)
     for _ in range(100):
         emg.put(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(np.ones((5, 8), np.float32))))
         intent.put(HandIntent(gesture="power", force_n=3.0))
         time.sleep(0.01)
-    want = {keys.key(hub.rig, keys.EMG), keys.key(hub.rig, keys.HAND_INTENT), keys.key(hub.rig, "view/emg")}
+    want = {
+        keys.key(hub.rig, streams.EMG.name),
+        keys.key(hub.rig, streams.HAND_INTENT.name),
+        keys.key(hub.rig, "view/emg"),
+    }
     topics = asyncio.run(advertised_topics(port, want))
     assert want <= topics, topics
-    status = hub.bus.ask(keys.ctl("view", "status"))[0]
+    status = hub.bus.ask("view", "status")[0]
     assert status["counters"]["forwarded"] > 0 and status["counters"].get("thinned", 0) > 0  # 100 Hz → 50 Hz
     assert stop(proc) == 0

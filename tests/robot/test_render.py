@@ -4,7 +4,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from common import keys
+from common import keys, streams
 from common.mcap_io import McapWriter
 from common.messages import Header, RobotState
 
@@ -32,7 +32,7 @@ def test_render_writes_frames_of_recorded_states(tmp_path):
             hand_mode="hold",
         )  # fmt: skip
         w.write(
-            keys.key("r", keys.ROBOT_STATE),
+            keys.key("r", streams.ROBOT_STATE.name),
             "RobotState",
             msgspec.json.encode(st),
             i * 10**9 + 2,

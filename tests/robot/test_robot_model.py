@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from services.robot.control import POSTURES, Reference, arm_torque, hand_torque
-from services.robot.model import DH, FINGER_TORQUE_NM, TORQUE_LIMIT_NM, build
+from services.robot.mjcf import DH, FINGER_TORQUE_NM, TORQUE_LIMIT_NM, build
 from services.robot.sim import RobotSim
 
 
@@ -56,7 +56,7 @@ def test_torques_are_clamped_to_the_motor_limits_and_flagged():
 
 
 def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
-    from services.acquisition.scenario import Script, load_scenario
+    from common.world.scenario import Script, load_scenario
 
     sim = RobotSim()
     sc = load_scenario("reach_grasp_lift")
@@ -83,7 +83,7 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
 def test_the_hand_pinches_the_cube_between_index_and_thumb_and_leaves_it_on_its_pedestal():
     """From above the cube (pinch_pre_reach) through reach, pinch, release and the swing to rest,
     targets at 100 Hz."""
-    from services.acquisition.scenario import Script, load_scenario
+    from common.world.scenario import Script, load_scenario
 
     sc = load_scenario("reach_grasp_lift")
     names = [p.name for p in sc.phases]

@@ -14,9 +14,9 @@ import numpy as np
 
 from common.arm_model import N_JOINTS, segment_orientations
 from common.rotations import rx, ry, rz
-from services.acquisition.emg_model import EmgGenerator, EmgModelConfig
-from services.acquisition.imu_model import ImuArray, ImuModelConfig
-from services.acquisition.scenario import Scenario, Script, ScriptState, load_scenario
+from common.world.emg import EmgGenerator, EmgModelConfig
+from common.world.imu import ImuArray, ImuModelConfig
+from common.world.scenario import Scenario, Script, ScriptState, load_scenario
 
 HOLD_SLOPE_N_S = 0.3  # |dF/dt| below this (and F > 1 N) counts as holding a constant force
 

@@ -1,4 +1,9 @@
-"""Scripted operator scenarios (deploy/scenarios/*.toml): phases of posture, gesture and force.
+"""Scripted operator scenarios: phases of posture, gesture and force.
+
+A scenario is found by name on a search path: the folders in `$MYOLINK_SCENARIO_PATH`
+(os.pathsep-separated), then `deploy/scenarios/` under the working directory (where a lab keeps
+its own), then the ones shipped in this package (`common/world/scenarios/`, installed with the
+wheel). A name with a suffix is a file path.
 
 A phase moves the arm to its posture with a minimum-jerk profile over `move_s`, performs its
 gesture from its start (the onset) and ramps the grasp force to `force_n`, optionally with a
@@ -8,7 +13,9 @@ sinusoidal variation. Phases with `calibration = k` hold CALIBRATION_POSTURES_RA
 from __future__ import annotations
 
 import bisect
+import os
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Literal
 
@@ -18,7 +25,29 @@ import numpy as np
 from common.arm_model import CALIBRATION_POSTURES_RAD, N_JOINTS
 from common.errors import UserError
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "deploy" / "scenarios"
+SHIPPED_DIR = Path(str(resources.files("common.world") / "scenarios"))
+PATH_ENV = "MYOLINK_SCENARIO_PATH"
+
+
+def search_path() -> list[Path]:
+    """Where scenarios are looked for by name, first match wins."""
+    extra = [Path(d) for d in os.environ.get(PATH_ENV, "").split(os.pathsep) if d]
+    return [*extra, Path("deploy") / "scenarios", SHIPPED_DIR]
+
+
+def find_scenario(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    if p.suffix:
+        if not p.exists():
+            raise UserError(f"scenario file {p} does not exist")
+        return p
+    dirs = search_path()
+    for d in dirs:
+        if (d / f"{name_or_path}.toml").exists():
+            return d / f"{name_or_path}.toml"
+    known = sorted({f.stem for d in dirs if d.is_dir() for f in d.glob("*.toml")})
+    looked = ", ".join(str(d) for d in dirs)
+    raise UserError(f"scenario {name_or_path!r} not found (looked in {looked}); known: {', '.join(known)}")
 
 
 class Phase(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
@@ -41,12 +70,7 @@ class Scenario(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
 
 
 def load_scenario(name_or_path: str) -> Scenario:
-    p = Path(name_or_path)
-    if not p.suffix:
-        p = SCENARIO_DIR / f"{name_or_path}.toml"
-    if not p.exists():
-        known = ", ".join(sorted(f.stem for f in SCENARIO_DIR.glob("*.toml")))
-        raise UserError(f"scenario {name_or_path!r} not found (looked for {p}); shipped: {known}")
+    p = find_scenario(name_or_path)
     try:
         sc = msgspec.toml.decode(p.read_bytes(), type=Scenario)
     except (msgspec.DecodeError, msgspec.ValidationError) as e:

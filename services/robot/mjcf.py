@@ -26,7 +26,6 @@ DH = [
 ]
 LINK_MASS_KG = [3.0, 2.8, 2.4, 1.8, 1.4, 1.0, 0.6]  # + hand ≈ 1.2 kg: 15 kg with the hand
 TORQUE_LIMIT_NM = [80, 80, 40, 40, 15, 15, 10]
-VELOCITY_LIMIT_RAD_S = [2.0, 2.0, 2.5, 2.5, 3.0, 3.0, 3.0]
 BASE_POS = (0.0, 0.0, 0.9)
 FINGERS = ("index", "middle", "ring", "thumb")
 FINGER_LINKS_M = (0.054, 0.0384, 0.0444)  # Allegro proximal, medial, distal (+ tip sphere)

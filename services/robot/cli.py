@@ -1,0 +1,97 @@
+"""The robot's commands (`bench robot`, `render`) and its part of the `myolink up` summary."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from common.cli import CommandLine
+
+OUTCOME_GAUGES = ("grasped", "lifted_m", "held_s", "dropped", "released_on_pedestal", "pinch_held_s",
+                  "cube_dropped")  # fmt: skip
+FLAGS = ("grasped", "dropped", "released_on_pedestal", "cube_dropped")
+
+
+def register(cli: CommandLine) -> None:
+    p = cli.bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
+    p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
+    p.add_argument("--target-noise-deg", type=float, default=0.0, help="white noise on each joint target")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_robot)
+
+    p = cli.top.add_parser("render", help="PNG frames of a recording's robot states (headless)")
+    p.add_argument("file")
+    p.add_argument("--out", help="folder for the frames (default: FILE_frames)")
+    p.add_argument("--every", type=float, default=0.5, help="seconds between frames")
+    p.set_defaults(func=cmd_render)
+
+
+def report(summary: dict) -> dict:
+    """The task outcome (the robot's own gauges) and, from the recording, tracking, force and
+    latency. On a multi-host run the host with the recorder reports the recording's part."""
+    out: dict = {}
+    robot = summary["services"].get("robot")
+    if robot is not None:
+        gauges = robot["gauges"]
+        out["outcome"] = {
+            k: bool(gauges.get(k)) if k in FLAGS else gauges.get(k, 0.0) for k in OUTCOME_GAUGES
+        }
+    if summary.get("recording"):
+        from services.robot.report import task_report
+
+        out.update(task_report(summary["recording"]))
+    return out
+
+
+def summary_lines(summary: dict) -> list[str]:
+    lines = []
+    if summary.get("outcome"):
+        o = summary["outcome"]
+        lines.append(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
+                     f"dropped {o['dropped']}, back on its pedestal {o['released_on_pedestal']}; "
+                     f"cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
+    if summary.get("tracking"):
+        lines.append(f"  joint tracking RMSE {summary['tracking']['joint_rmse_deg']['mean']:.2f}°")
+    if summary.get("force"):
+        f = summary["force"]
+        lines.append(
+            f"  grasp force RMSE {f['rmse_n']:.2f} N (desired vs true {f['desired_vs_truth_rmse_n']:.2f} N)"
+        )
+    lat = summary.get("latency", {})
+    if lat.get("end_to_end_ms", {}).get("n"):
+        e, m = lat["end_to_end_ms"], lat["motion_to_joint_ms"]
+        lines.append(f"  latency: sEMG → finger p50 {e['p50']:.1f} ms (p99 {e['p99']:.1f}), "
+                     f"IMU → joint p50 {m.get('p50', 0):.1f} ms")  # fmt: skip
+    return lines
+
+
+def cmd_bench_robot(args: argparse.Namespace) -> int:
+    from services.robot.bench import bench_robot
+
+    result = bench_robot(args.n, args.target_noise_deg, args.seed)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    s = result["step_plus_control"]
+    print(f"step + control p50 {s['p50_us']:.0f} µs  p99 {s['p99_us']:.0f} µs  (real-time factor "
+          f"{s['real_time_factor_p50']}; mujoco p50 {result['mujoco_step']['p50_us']:.0f} µs, "
+          f"our control p50 {result['control_p50_us']:.0f} µs)")  # fmt: skip
+    peaks = result["grasp"]["peak_grasp_force_n"]
+    for name, p in result["per_phase"].items():
+        print(f"  {name:<16} p50 {p['p50_us']:6.0f} µs  p99 {p['p99_us']:6.0f} µs  ({p['ticks']} ticks)"
+              f"  peak grasp force {peaks[name]:5.1f} N")  # fmt: skip
+    print(
+        f"lifted {result['grasp']['lifted_m'] * 100:.1f} cm, crush guard trips {result['grasp']['crush_guard_trips']}"
+    )
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from services.robot.render import render_recording
+
+    out = args.out or str(Path(args.file).with_suffix("")) + "_frames"
+    frames = render_recording(args.file, out, every_s=args.every)
+    print(f"wrote {len(frames)} frames to {out}")
+    return 0
