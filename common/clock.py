@@ -1,7 +1,7 @@
 """The one clock of myolink: CLOCK_MONOTONIC in nanoseconds.
 
 Processes on one host share it, so a stamp taken in acquisition can be subtracted from one taken in
-the robot. Across hosts an offset must be estimated (DESIGN §5); latency reports say which clock
+the robot. Across hosts an offset must be estimated (docs/architecture.md, "Time"); latency reports say which clock
 each figure used. Wall time is only used to label recordings for viewers.
 """
 

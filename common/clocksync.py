@@ -2,8 +2,8 @@
 
 Processes on one host share CLOCK_MONOTONIC; across hosts each has its own. For a query sent at
 t0 and answered at t3 (our clock) with the service's clock t1 in between, the offset is
-t1 − (t0 + t3)/2, known to within ± (t3 − t0)/2; the round with the smallest delay wins (DESIGN §5,
-as LSL does). The recorder measures every service it sees and records the result on
+t1 − (t0 + t3)/2, known to within ± (t3 − t0)/2; the round with the smallest delay wins, as
+LSL does (docs/architecture.md, "Time"). The recorder measures every service it sees and records the result on
 `clock/offsets`, and `myolink latency` maps every stamp to the recorder's clock with it.
 """
 

@@ -1,4 +1,4 @@
-"""The dataset interchange format (DESIGN §7): a folder of `.npz`, one recording each.
+"""The dataset interchange format (docs/architecture.md, "Recording"): a folder of `.npz`, one recording each.
 
 Keys: `emg` (N, C), `fs`, and `force` (N,) for force data or `label` (class name) for a gesture
 trial; optional `group` (subject), `units`, `force_units`. Every problem is reported with the

@@ -1,4 +1,4 @@
-"""Fault scenarios: what goes wrong, when, and what the system must still do (DESIGN §9).
+"""Fault scenarios: what goes wrong, when, and what the system must still do (docs/architecture.md, "Testing").
 
 A scenario file (deploy/faults/*.toml) holds bus faults (`[[faults]]`, common/faults.py),
 process faults the supervisor carries out (`[[process]]`: kill or freeze a service at a time),

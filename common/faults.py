@@ -1,4 +1,4 @@
-"""Seeded fault injection on the sending side of the bus (DESIGN §9), per stream.
+"""Seeded fault injection on the sending side of the bus (docs/architecture.md, "Testing"), per stream.
 
 A `FaultSpec` names a stream pattern and what goes wrong on it: messages dropped (at a rate, in
 bursts), delayed (fixed + uniform jitter, which also reorders), duplicated, held back and sent

@@ -1,4 +1,4 @@
-"""Per-hop and end-to-end latency from the header traces in a recording (DESIGN §4).
+"""Per-hop and end-to-end latency from the header traces in a recording (docs/architecture.md, "Messages").
 
 For every recorded message: end to end = recorder receive time − oldest origin stamp; each hop
 splits into transport (its receive − the previous hop's send) and processing (its send − its

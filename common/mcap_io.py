@@ -1,4 +1,4 @@
-"""MCAP files as myolink writes and reads them (DESIGN §7).
+"""MCAP files as myolink writes and reads them (docs/architecture.md, "Recording").
 
 One channel per key, `json` message encoding, the msgspec JSON Schema of the message type
 (top-level `"type": "object"`), zstd chunks flushed at least every `flush_interval_s` so that a

@@ -1,4 +1,4 @@
-"""The one life cycle every service shares (DESIGN §5).
+"""The one life cycle every service shares (docs/architecture.md, "Runtime conventions").
 
 config → bus session → liveliness token → start() → fixed-rate step() loop with a health
 publisher → stop() → session closed, also on SIGTERM/SIGINT. A service subclass only declares

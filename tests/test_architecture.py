@@ -97,3 +97,20 @@ def test_the_checker_sees_a_cycle_and_a_reach_upwards(tmp_path):
     (tmp_path / "b.py").write_text("def f():\n    import a\n")
     mods = {"a": tmp_path / "a.py", "b": tmp_path / "b.py"}
     assert imports_of(mods["a"], mods) == {"b"} and imports_of(mods["b"], mods) == {"a"}
+
+
+def test_the_documented_stream_table_is_the_code_s():
+    from common import streams
+
+    text = (REPO / "docs" / "architecture.md").read_text()
+    section = text.split("## The stream table", 1)[1].split("\n## ", 1)[0]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines()
+            if line.startswith("| `")]  # fmt: skip
+    documented = {r[0].strip("`"): (r[1], r[2], r[3], r[4]) for r in rows}
+
+    def writer(s: streams.Stream) -> str:
+        return "each service (its own)" if s.writer == streams.EACH_SERVICE else s.writer
+
+    code = {s.name: (s.type.__name__, writer(s), ", ".join(s.readers) or "—", "yes" if s.express else "no")
+            for s in streams.TABLE}  # fmt: skip
+    assert documented == code

@@ -1,6 +1,6 @@
 """The header every message starts with, and the numpy array carrier.
 
-A header carries the provenance needed to measure latency end to end (DESIGN §4):
+A header carries the provenance needed to measure latency end to end (docs/architecture.md, "Messages"):
 `stamp_ns` is when the data was measured at its source, `origin` lists the source stamps of the
 sensor data a message was computed from, and `hops` is the trace of services it went through, each
 with the time it received its input and the time it sent its output.
@@ -73,7 +73,7 @@ class Header(msgspec.Struct, omit_defaults=True):
 
 
 class NDArray(msgspec.Struct):
-    """A numpy array as raw bytes + dtype + shape: ~10x faster than a list of floats (DESIGN §4)."""
+    """A numpy array as raw bytes + dtype + shape: ~10x faster than a list of floats (docs/architecture.md, "Messages")."""
 
     data: bytes
     dtype: str

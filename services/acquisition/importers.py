@@ -1,4 +1,4 @@
-"""`myolink data import`: the shared real datasets into the interchange format (DESIGN §7).
+"""`myolink data import`: the shared real datasets into the interchange format (docs/architecture.md, "Recording").
 
 Each importer handles the defects its README lists; the output goes wherever the user says
 (never into the repository: the data's licences do not allow that).

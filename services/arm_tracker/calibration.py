@@ -1,4 +1,4 @@
-"""Sensor-to-link calibration from three postures of known joint angles (DESIGN §8), pure numpy.
+"""Sensor-to-link calibration from three postures of known joint angles (docs/algorithms.md), pure numpy.
 
 For a joint between a parent sensor P and a child sensor C, the link orientations are P·X and
 C·Y, so the joint rotation is Z = (P X)ᵀ (C Y). Two postures k, l eliminate Y:

@@ -1,4 +1,4 @@
-"""Extreme Learning Machine gesture classifier (DESIGN §8), pure numpy.
+"""Extreme Learning Machine gesture classifier (docs/algorithms.md), pure numpy.
 
 Hidden layer: RBF units centred on training samples chosen at random (10 per class), one width
 from the median centre distance; output weights by pseudo-inverse of the hidden activations

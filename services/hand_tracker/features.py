@@ -1,4 +1,4 @@
-"""Streaming sEMG features (pure, causal, state carried across blocks; DESIGN §8).
+"""Streaming sEMG features (pure, causal, state carried across blocks; docs/algorithms.md).
 
 Windows are defined in time, not samples, so a 200 Hz Myo recording and the 1 kHz synthetic
 stream go through the same code: band-pass 15 Hz to just below Nyquist, rectify, mean absolute

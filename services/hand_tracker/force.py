@@ -1,4 +1,4 @@
-"""Grasp-force estimators behind one interface (DESIGN §8), pure numpy.
+"""Grasp-force estimators behind one interface (docs/algorithms.md), pure numpy.
 
 Input is the force envelope x (250 ms moving average of the L2 norm of the band-passed
 channels); output is newtons (or the recording's own units). `fit` takes a whole training

@@ -1,4 +1,4 @@
-"""The causal TCN force estimator (Wu & Wu 2025, DESIGN §8): torch for training, numpy to run.
+"""The causal TCN force estimator (Wu & Wu 2025, docs/algorithms.md): torch for training, numpy to run.
 
 4 residual blocks (two dilated causal convolutions + batch norm + ReLU each, a 1×1 convolution
 on the skip where widths differ), kernel 3, dilations 1, 2, 4, 8, 16 channels, linear head.

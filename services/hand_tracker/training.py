@@ -1,6 +1,6 @@
 """Training data and model fitting for the hand tracker (pure, no bus).
 
-The cued protocol (DESIGN §8): the gestures in random order, each held 3 s then 3 s of rest,
+The cued protocol (docs/algorithms.md): the gestures in random order, each held 3 s then 3 s of rest,
 three repetitions. With the synthetic operator the session runs offline in a second; against a
 live or replayed stream `myolink train gesture --live` shows the same cues and records.
 """

@@ -1,13 +1,13 @@
 """Per-finger grasp force control: approach, contact, force tracking, release, sensor faults.
 
-Three force laws share one finger life cycle (DESIGN §8): LIA + MPC (ours, after Wu & Wu),
+Three force laws share one finger life cycle (docs/algorithms.md): LIA + MPC (ours, after Wu & Wu),
 admittance control, and LIA + PID. A controller sees only what the real one does: its cylinder
 position and its phalanx pressure readings.
 
 Life cycle: `open` (target 0: retract) → `approach` (close at a set speed until a sensor feels the
 object) → `track` (the force law) → back to `open` when the target drops to 0. A pressure sensor
 that saturates, or a finger that reads exactly zero while pressed past its contact point, puts
-the finger in `fault`: it holds its position until released (DESIGN §5: never crush).
+the finger in `fault`: it holds its position until released (docs/architecture.md, "Runtime conventions": never crush).
 """
 
 from __future__ import annotations

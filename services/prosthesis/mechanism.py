@@ -1,4 +1,4 @@
-"""Finger kinematics of the rigid–flexible prosthetic hand (Wu & Wu 2025, DESIGN §8).
+"""Finger kinematics of the rigid–flexible prosthetic hand (Wu & Wu 2025, docs/algorithms.md).
 
 Each finger's MCP is turned by a micro electric cylinder; the PIP follows through a four-bar
 (link lengths 6.73, 36.42, 9, 39 mm, measured angle ≈ 1.15 × the ideal one); the DIP is passive.

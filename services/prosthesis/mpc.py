@@ -1,4 +1,4 @@
-"""Model predictive control of one cylinder towards the LIA's position (DESIGN §8), as a QP.
+"""Model predictive control of one cylinder towards the LIA's position (docs/algorithms.md), as a QP.
 
 Model x(k+1) = a·x(k) + (1 − a)·u(k); decisions u(0..Nc−1), held after Nc; cost over Np steps
 Q(x − x_d)² + R u² + R_d Δu² + w0·max(x − x_d, 0) (the overshoot term is a slack variable, so

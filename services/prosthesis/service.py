@@ -3,7 +3,7 @@
 The desired grasp force comes from `hand/intent` (the sEMG estimate), is clamped to the hand's
 and the object's limits (counted and flagged) and shared by the fingers of the grasp; a rising target is rate-limited (`target_rate_n_s`) so that a jump in the intent cannot
 overshoot into a crush. Watchdog
-(DESIGN §5): stale intent → hold the current grip: the targets stay where they were, never rise
+(docs/architecture.md, "Runtime conventions"): stale intent → hold the current grip: the targets stay where they were, never rise
 past the object's limit and never drop to release. `ctl/prosthesis/mode` switches the force law;
 `ctl/prosthesis/sensor_fault` makes a pressure sensor fail, to exercise the fallback.
 """

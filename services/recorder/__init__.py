@@ -1,1 +1,1 @@
-"""Recorder: every `myolink/**` message into MCAP (DESIGN §7)."""
+"""Recorder: every `myolink/**` message into MCAP (docs/architecture.md, "Recording")."""

@@ -8,7 +8,7 @@ class RobotConfig(ServiceConfig):
     state_rate_hz: float = 100.0
     max_target_age_ms: float = 100.0  # older joint targets: hold position and damp
     max_intent_age_ms: float = 150.0  # older intent while holding: keep at least f_min_n
-    f_min_n: float = 2.0  # minimum holding force (DESIGN §8)
+    f_min_n: float = 2.0  # minimum holding force (docs/algorithms.md)
     k_h: float = 1.0  # desired grasp force = k_h · intent force
     force_rate_n_s: float = 40.0  # how fast the applied grasp force may change (smooth recovery)
     recovery_s: float = 0.5  # after stale intent while holding: a release must persist this long

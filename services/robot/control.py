@@ -1,4 +1,4 @@
-"""Joint and grasp control at 1 kHz (pure, on MuJoCo's model and data; DESIGN §8).
+"""Joint and grasp control at 1 kHz (pure, on MuJoCo's model and data; docs/algorithms.md).
 
 Arm: τ = Kp(q* − q) + Kd(q̇* − q̇) + g(q) + f(q̇*), the gravity and Coriolis terms from MuJoCo's
 bias forces, friction compensated with a smoothed sign of the commanded velocity, torques

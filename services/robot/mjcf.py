@@ -1,4 +1,4 @@
-"""The robot's MJCF, generated from the K-Arm DH table (DESIGN §8) and Allegro-like dimensions.
+"""The robot's MJCF, generated from the K-Arm DH table (docs/algorithms.md) and Allegro-like dimensions.
 
 No robot model ships in our package sources, so the arm is built link by link: body i carries
 hinge joint i about its local z axis (standard DH: frame i−1's z), and its child sits at the DH

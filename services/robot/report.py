@@ -1,4 +1,4 @@
-"""The main job's task report, from its recording: outcome, tracking, force, latency (DESIGN §9).
+"""The main job's task report, from its recording: outcome, tracking, force, latency (docs/architecture.md, "Testing").
 
 Joint tracking compares the robot's joints with the operator's true angles at the same source
 time (the robot state carries the applied joint target's origin stamp); force compares the hand's

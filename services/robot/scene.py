@@ -1,4 +1,4 @@
-"""Table and objects, placed where the scenario's reach postures put the hand (DESIGN §8)."""
+"""Table and objects, placed where the scenario's reach postures put the hand (docs/algorithms.md)."""
 
 from __future__ import annotations
 

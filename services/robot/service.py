@@ -1,6 +1,6 @@
 """Robot: joint targets and hand intent in, 1 kHz control of the simulated arm and hand, state out.
 
-Watchdogs (DESIGN §5): stale joint targets → hold the current position and damp; stale intent
+Watchdogs (docs/architecture.md, "Runtime conventions"): stale joint targets → hold the current position and damp; stale intent
 while holding an object → keep at least f_min, never release or crush; when inputs return the
 commanded position moves at no more than the joint velocity limits and the force at
 `force_rate_n_s`, so recovery has no jump.
