@@ -24,6 +24,7 @@ import zenoh
 
 from common import keys
 from common.clock import now_ns
+from common.clocksync import OffsetTracker
 from common.faults import FaultInjector, FaultSpec
 from common.health import BurstLog, Counters
 from common.messages import OPEN_HOP, BadMessage, CorruptFrame, Hop, Message, Origin, encode, unframe
@@ -32,7 +33,9 @@ from common.streams import Stream
 log = logging.getLogger("myolink.bus")
 M = TypeVar("M", bound=Message)
 
-DEFAULT_MAX_FUTURE_NS = 200_000_000  # a stamp more than 200 ms ahead of our clock is rejected
+# a stamp more than 200 ms ahead of our clock (mapped through its clock's measured offset, plus
+# that offset's uncertainty) is rejected
+DEFAULT_MAX_FUTURE_NS = 200_000_000
 
 
 class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
@@ -186,9 +189,18 @@ class Subscription(Generic[M]):
         except (BadMessage, ValueError, TypeError) as e:
             bus.reject("invalid", str(sample.key_expr), e)
             return
-        if msg.header.stamp_ns > recv + bus.config.max_future_ns:
-            bus.reject("future", str(sample.key_expr), f"stamp {msg.header.stamp_ns - recv} ns in the future")
-            return
+        hops = msg.header.hops
+        if hops:  # the stamp is on the source's clock (its first hop): compare only through its offset
+            source = hops[0].service
+            remote = bus.clocks.clocks.get(source)
+            if remote is None:
+                self._counts["clock.unchecked"] += 1  # no offset known yet: skipped, and asked for
+                bus.clocks.want(source)
+            else:
+                ahead = msg.header.stamp_ns - remote.offset_at(recv) - recv
+                if ahead > bus.config.max_future_ns + remote.uncertainty_at(recv):
+                    bus.reject("future", str(sample.key_expr), f"stamp {ahead} ns in the future of {source}'s clock")
+                    return
         if self._trace:
             msg.header.hops.append(Hop(bus.service, recv))
         self.last_recv_ns = recv
@@ -246,6 +258,9 @@ class Bus:
             raise ConnectionError(
                 f"{service}: cannot open a zenoh {config.mode} session ({where}): {e}"
             ) from None
+        # this process's clock, for the others' offsets; and theirs, for the stamps it receives
+        self.answer("clock", lambda _req: {"mono_ns": self.clock()})
+        self.clocks = OffsetTracker(self.ask, self.clock, own=self.service)
 
     def __enter__(self) -> Bus:
         return self
@@ -258,6 +273,7 @@ class Bus:
             if self.session.is_closed():
                 return
             self.faults.close()
+            self.clocks.stop()
             try:
                 for entity in reversed(self._declared):
                     with contextlib.suppress(zenoh.ZError):

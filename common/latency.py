@@ -2,11 +2,13 @@
 
 For every recorded message: end to end = recorder receive time − oldest origin stamp; each hop
 splits into transport (its receive − the previous hop's send) and processing (its send − its
-receive). All stamps are CLOCK_MONOTONIC of one host; across hosts they need the offset estimate.
+receive). Stamps are each host's CLOCK_MONOTONIC: every one is mapped onto the recorder's clock
+through the offsets the recorder measured while recording (`clock/offsets`), interpolated in time.
 """
 
 from __future__ import annotations
 
+import bisect
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -33,30 +35,52 @@ class _HeaderOnly(msgspec.Struct):
 _decoder = msgspec.json.Decoder(_HeaderOnly)
 
 
-def clock_offsets(path: str | Path) -> tuple[dict[str, int], dict[str, int]]:
-    """The last recorded offset (service clock − recorder clock) and round trip per service."""
-    offsets: dict[str, int] = {}
-    rtts: dict[str, int] = {}
-    for m in McapReader(path).messages():
-        if m.key.endswith("/" + streams.CLOCK_OFFSETS.name):
-            msg = m.decode()
-            offsets.update(msg.offset_ns)
-            rtts.update(msg.rtt_ns)
-    return offsets, rtts
+class OffsetTimeline:
+    """Every recorded offset (service clock − recorder clock) over the recording, interpolated
+    linearly at a recorder time, so a drifting clock is followed rather than frozen at one value."""
 
+    def __init__(self, path: str | Path) -> None:
+        reader = McapReader(path)
+        self.points: dict[str, list[tuple[int, int, int]]] = defaultdict(list)  # (t, offset, ± bound)
+        for m in reader.messages():
+            if m.key.endswith("/" + streams.CLOCK_OFFSETS.name):
+                msg = m.decode()
+                t = m.log_time_ns - reader.report.wall_minus_monotonic_ns
+                for service, offset in msg.offset_ns.items():
+                    bound = msg.uncertainty_ns.get(service, msg.rtt_ns.get(service, 0) // 2)
+                    self.points[service].append((t, offset, bound))
+        for pts in self.points.values():
+            pts.sort()
 
-def _clock_note(offsets: dict[str, int], rtts: dict[str, int]) -> str:
-    if not offsets:
-        return "CLOCK_MONOTONIC of one host (no clock offsets were recorded)"
-    worst = max(abs(v) for v in offsets.values()) / 1e3
-    spread = max(rtts.values()) / 2e3
-    return (f"each host's CLOCK_MONOTONIC mapped to the recorder's by NTP-style offsets over ctl/*/clock "
-            f"(largest |offset| {worst:.0f} µs, known to ± {spread:.0f} µs)")  # fmt: skip
+    def __call__(self, service: str, t: int) -> int:
+        pts = self.points.get(service)
+        if not pts:
+            return 0  # one host: no offset
+        i = bisect.bisect_left(pts, (t,))
+        if i == 0:
+            return pts[0][1]
+        if i == len(pts):
+            return pts[-1][1]
+        (t0, o0, _), (t1, o1, _) = pts[i - 1], pts[i]
+        return int(o0 + (o1 - o0) * (t - t0) / max(t1 - t0, 1))
+
+    def note(self) -> str:
+        if not self.points:
+            return "CLOCK_MONOTONIC of one host (no clock offsets were recorded)"
+        worst = max(abs(p[1]) for pts in self.points.values() for p in pts) / 1e6
+        bound = max(p[2] for pts in self.points.values() for p in pts[1:] or pts) / 1e3
+        return (f"each service's CLOCK_MONOTONIC mapped to the recorder's by NTP-style offsets over ctl/*/clock, "
+                f"interpolated over time (largest |offset| {worst:.3f} ms, known to ± {bound:.0f} µs)")  # fmt: skip
+
+    def last_us(self) -> dict[str, float]:
+        return {s: pts[-1][1] / 1e3 for s, pts in self.points.items()}
+
+    def bounds_us(self) -> dict[str, float]:
+        return {s: pts[-1][2] / 1e3 for s, pts in self.points.items()}
 
 
 def analyse(path: str | Path) -> dict[str, Any]:
-    offsets, rtts = clock_offsets(path)
-    off = offsets.get  # service clock − recorder clock; 0 for one host
+    off = OffsetTimeline(path)  # off(service, t): service clock − recorder clock at t; 0 for one host
     reader = McapReader(path)
     e2e: dict[str, list[float]] = defaultdict(list)
     to_rec: dict[str, list[float]] = defaultdict(list)
@@ -74,24 +98,24 @@ def analyse(path: str | Path) -> dict[str, Any]:
             continue
         recv = m.log_time_ns - reader.report.wall_minus_monotonic_ns
         # origins are in the source's clock (the first hop), the rest in each hop's own clock
-        oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns) - off(h.hops[0].service, 0)
+        oldest = min((o.stamp_ns for o in h.origin), default=h.stamp_ns) - off(h.hops[0].service, recv)
         e2e[stream].append((recv - oldest) / 1e6)
-        to_rec[stream].append((recv - h.hops[-1].send_ns + off(h.hops[-1].service, 0)) / 1e6)
+        to_rec[stream].append((recv - h.hops[-1].send_ns + off(h.hops[-1].service, recv)) / 1e6)
         chain = tuple(hop.service for hop in h.hops)
         if len(chain) > len(hop_names.get(stream, ())):  # e.g. robot states before any intent have one hop
             hop_names[stream] = chain
-        actuator = off(h.hops[-1].service, 0)
+        actuator = off(h.hops[-1].service, recv)
         if msg.applied_ns and h.origin:
             applied["sEMG → prosthesis actuation"].append((msg.applied_ns - actuator - oldest) / 1e6)
         if msg.hand_applied_ns and h.origin:
             applied["sEMG → finger actuation"].append((msg.hand_applied_ns - actuator - oldest) / 1e6)
         if msg.arm_applied_ns and msg.arm_command is not None and msg.arm_command.origin:
             cmd = msg.arm_command
-            imu = min(o.stamp_ns for o in cmd.origin) - (off(cmd.hops[0].service, 0) if cmd.hops else 0)
+            imu = min(o.stamp_ns for o in cmd.origin) - (off(cmd.hops[0].service, recv) if cmd.hops else 0)
             applied["IMU → arm joint actuation"].append((msg.arm_applied_ns - actuator - imu) / 1e6)
         for i, hop in enumerate(h.hops):
             if i > 0:
-                shift = off(hop.service, 0) - off(h.hops[i - 1].service, 0)
+                shift = off(hop.service, recv) - off(h.hops[i - 1].service, recv)
                 transport[(stream, chain, i)].append((hop.recv_ns - h.hops[i - 1].send_ns - shift) / 1e6)
             if hop.send_ns >= 0:
                 processing[(stream, chain, i)].append((hop.send_ns - hop.recv_ns) / 1e6)
@@ -111,8 +135,9 @@ def analyse(path: str | Path) -> dict[str, Any]:
         }
     return {
         "file": str(path),
-        "clock": _clock_note(offsets, rtts),
-        "clock_offsets_us": {k: v / 1e3 for k, v in offsets.items()},
+        "clock": off.note(),
+        "clock_offsets_us": off.last_us(),
+        "clock_offset_bounds_us": off.bounds_us(),
         "complete": reader.report.complete,
         "streams": streams,
         "actuation_ms": {k: summary(v) for k, v in applied.items()},

@@ -87,7 +87,10 @@ def _rules_for(user: str, role: Role) -> list[dict]:
         # its own status, so a container's healthcheck can ask with the service's credentials
         rule("ask_own_ctl", ["ingress"], ["query"], [f"ctl/{user}/**"])
         rule("get_own_ctl_replies", ["egress"], ["reply"], [f"ctl/{user}/**"])
-    asks = [f"ctl/{a}" for a in role.asks]
+    asks = list(role.asks)
+    if subscribe and not {"**", "*/clock"} & set(asks):
+        asks.append("*/clock")  # the offsets that put the stamps it receives on its own clock
+    asks = [f"ctl/{a}" for a in asks]
     rule("ask_ctl", ["ingress"], ["query"], asks)
     rule("get_ctl_replies", ["egress"], ["reply"], asks)
     return rules

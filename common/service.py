@@ -83,7 +83,6 @@ class Runner:
         bus = service.bus
         self._health = bus.publisher(streams.HEALTH.at(service.name))
         bus.answer("status", lambda _req: msgspec.to_builtins(self.health()))
-        bus.answer("clock", lambda _req: {"mono_ns": now_ns()})  # common/clocksync.py
         bus.answer("faults", self._ctl_faults)
 
     def _ctl_faults(self, request: dict) -> dict:
@@ -107,6 +106,9 @@ class Runner:
             "loop_work_us_p50": work_p50,
             "loop_work_us_p99": work_p99,
         }
+        for remote, clock in svc.bus.clocks.snapshot(now_ns()).items():  # offsets of the clocks it hears
+            for name, value in clock.items():
+                gauges[f"clock.{remote}.{name}"] = value
         gauges.update(svc.gauges())
         return Health(
             service=svc.name,

@@ -17,6 +17,7 @@ from typing import Any, Generic, TypeVar
 
 import msgspec
 
+from common.clocksync import OffsetTracker
 from common.faults import FaultInjector
 from common.health import BurstLog, Counters
 from common.messages import BadMessage, CorruptFrame, Message, encode, unframe
@@ -123,6 +124,7 @@ class FakeBus:
         self.counters = Counters()
         self.burst_log = BurstLog(log)
         self.faults = FaultInjector([], self.counters, seed=0)
+        self.clocks = OffsetTracker(self.ask, self.clock, own=service)  # one host: nothing to measure
         self.subscriptions: list[FakeSubscription] = []
         self.endpoints: dict[str, Callable[[dict], dict]] = {}
         self.sent: dict[str, list[bytes]] = {}  # stream name → encoded messages, in order

@@ -27,13 +27,14 @@ class Hub:
         self.bus = Bus(BusConfig(listen=[self.endpoint]), rig=rig, service="testhub")
         self.procs: list[subprocess.Popen] = []
 
-    def spawn(self, service: str, *overrides: str, log: Path | None = None) -> subprocess.Popen:
+    def spawn(self, service: str, *overrides: str, log: Path | None = None, env: dict | None = None) -> subprocess.Popen:
         argv = [sys.executable, "-m", "common.cli", "run", service, "--rig", self.rig]
         argv += ["--connect", self.endpoint, "--listen", "tcp/127.0.0.1:0"]
         for o in overrides:
             argv += ["--set", o]
         out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115
-        proc = subprocess.Popen(argv, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(argv, cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
+                                env={**os.environ, **env} if env else None)  # fmt: skip
         self.procs.append(proc)
         return proc
 

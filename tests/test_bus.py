@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import zenoh
 
-from common import streams
+from common import keys, streams
 from common.bus import Bus, BusConfig
 from common.clock import now_ns
-from common.messages import EmgBlock, Header, Health, NDArray, Probe, encode, frame
+from common.messages import EmgBlock, Header, Health, Hop, NDArray, Probe, encode, frame
 from common.streams import Stream
 from common.supervisor import free_loopback_port
 from tests.procs import wait_until
@@ -61,6 +61,9 @@ def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handl
     time.sleep(0.5)  # let the warm-up messages in flight arrive before taking the baseline
     base = b.counters.snapshot()
     good.clear()
+    # a stamp is judged "future" only on a clock whose offset is known: alpha's, asked for by now
+    wait_until(lambda: b.clocks.get("alpha") is not None, 10, "alpha's clock offset")
+    future = now_ns() + 10**10
     raw = a.session.declare_publisher(sub.key, congestion_control=zenoh.CongestionControl.BLOCK)
     rng = random.Random(7)
     n_random, bad_schema = 10_000, []
@@ -73,8 +76,8 @@ def test_garbage_and_wrong_schema_payloads_are_counted_and_never_reach_the_handl
         frame(msgspec.msgpack.encode({"type": "EmgBlock", "rate_hz": "fast"})),  # right tag, wrong field types
         frame(msgspec.msgpack.encode(EmgBlock(rate_hz=1000.0, samples=NDArray.from_numpy(nan_block)))),
         frame(msgspec.msgpack.encode(EmgBlock(rate_hz=-1.0, samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))),
-        frame(msgspec.msgpack.encode(EmgBlock(header=Header(stamp_ns=now_ns() + 10**10), rate_hz=1000.0,
-                                              samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))),
+        frame(msgspec.msgpack.encode(EmgBlock(header=Header(stamp_ns=future, hops=[Hop("alpha", future, future)]),
+                                              rate_hz=1000.0, samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))),
         frame(msgspec.msgpack.encode(EmgBlock(rate_hz=1e3, samples=NDArray(data=b"123", dtype="<f4", shape=[4, 8])))),
         encode(EmgBlock(rate_hz=1e3, samples=NDArray.from_numpy(np.ones((4, 8), np.float32))))[:-1] + b"\x00",  # bad CRC
     ]  # fmt: skip
@@ -146,3 +149,18 @@ def test_a_stream_gone_quiet_is_declared_again_with_backoff_and_then_receives(pa
     wait_until(lambda: len(got) == before + 1, 5, "exactly one delivery per sample (old one undeclared)")
     time.sleep(0.2)
     assert len(got) == before + 1
+
+
+def test_a_stamp_from_a_clock_with_no_offset_yet_is_counted_not_judged(pair):
+    """A message whose source clock is unknown (here: a made-up service) is delivered, its
+    comparison counted as skipped, and an offset asked for."""
+    a, b = pair
+    got: list[EmgBlock] = []
+    b.subscribe(streams.EMG, got.append)
+    raw = a.session.declare_publisher(keys.key(a.rig, streams.EMG.name), congestion_control=zenoh.CongestionControl.BLOCK)
+    stamp = now_ns() + 10**12  # a host whose clock is 1000 s ahead
+    msg = EmgBlock(header=Header(stamp_ns=stamp, hops=[Hop("elsewhere", stamp, stamp)]), rate_hz=1e3,
+                   samples=NDArray.from_numpy(np.ones((4, 8), np.float32)))  # fmt: skip
+    wait_until(lambda: (raw.put(encode(msg)), len(got) > 0)[1], 10, "delivered")
+    assert b.counters.get("rejected.future") == 0
+    assert b.counters.get("clock.unchecked") >= 1 and "elsewhere" in b.clocks.wanted_ns

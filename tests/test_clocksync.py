@@ -5,7 +5,7 @@ from __future__ import annotations
 import msgspec
 
 from common import keys, streams
-from common.clocksync import measure
+from common.clocksync import Offset, RemoteClock, measure
 from common.latency import analyse
 from common.mcap_io import McapWriter
 from common.messages import ClockOffsets, HandIntent, Header, Hop, Origin
@@ -52,3 +52,39 @@ def test_latency_report_maps_each_hosts_stamps_to_the_recorders_clock(tmp_path):
     assert abs(stream["hops"][1]["transport_ms"]["p50"] - 2.0) < 1e-6
     assert abs(stream["to_recorder_ms"]["p50"] - 3.0) < 1e-6
     assert "NTP-style" in result["clock"]
+
+
+def test_a_drifting_remote_clock_stays_within_its_stated_bound_between_refreshes():
+    """200 ppm fast and an hour apart, exchanged every 5 s with 0.2–2 ms round trips (one
+    asymmetric): at every ms between exchanges the estimate is within its bound, and the fit
+    finds the drift."""
+    import random
+
+    rng = random.Random(3)
+    rate, base = 200e-6, 3_600_000_000_000
+
+    def true_offset(t: int) -> float:
+        return base + rate * t
+
+    rc = RemoteClock()
+    worst = 0.0
+    t = 1_000_000_000
+    for k in range(13):  # 60 s
+        rtt = rng.randint(200_000, 2_000_000)
+        asym = rng.uniform(-0.5, 0.5) * rtt  # the path's asymmetry moves the sample within ± rtt/2
+        rc.add(Offset(int(true_offset(t) + asym), rtt, t))
+        for dt in range(0, 5_000_000_000, 50_000_000):
+            now = t + dt
+            err = abs(rc.offset_at(now) - true_offset(now))
+            assert err <= rc.uncertainty_at(now), (k, dt, err, rc.uncertainty_at(now))
+            worst = max(worst, err)
+        t += 5_000_000_000
+    assert abs(rc.drift_ppm - 200.0) < 20.0, rc.drift_ppm
+    assert rc.uncertainty_at(t) < 2_000_000  # a bound that still means something: < 2 ms
+
+
+def test_without_a_drift_yet_the_bound_assumes_the_worst_rate():
+    rc = RemoteClock()
+    rc.add(Offset(5_000, 1_000, 0))
+    assert rc.uncertainty_at(0) == 500
+    assert rc.uncertainty_at(1_000_000_000) == 500 + 500_000  # 1 s at 500 ppm

@@ -28,5 +28,7 @@ class ClockOffsets(Message):
     CLOCK_MONOTONIC minus the reference's, from the round trip with the smallest delay."""
 
     reference: str
-    offset_ns: dict[str, int] = {}
-    rtt_ns: dict[str, int] = {}  # the offset is known to within ± rtt / 2
+    offset_ns: dict[str, int] = {}  # at the message's stamp
+    rtt_ns: dict[str, int] = {}  # the best exchange's round trip
+    uncertainty_ns: dict[str, int] = {}  # a bound on the offset's error at the stamp (drift included)
+    drift_ppm: dict[str, float] = {}  # the service's clock rate against the reference's

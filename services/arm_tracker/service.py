@@ -16,7 +16,6 @@ import numpy as np
 
 from common import streams
 from common.arm_model import SEGMENTS
-from common.clock import now_ns
 from common.messages import Header, ImuSample, JointTarget
 from common.rotations import quat_to_matrix
 from common.service import Service
@@ -33,6 +32,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         c = self.config
         self._lock = threading.Lock()
         self._latest: dict[str, ImuSample] = {}
+        self._received_ns: dict[str, int] = {}  # when each segment's newest sample arrived (our clock)
         keep = int(c.capture_window_s * c.imu_rate_hz)
         self._history = {s: collections.deque(maxlen=max(keep, 1)) for s in SEGMENTS}
         self._captured: dict[int, dict[str, np.ndarray]] = {}
@@ -113,6 +113,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         R = quat_to_matrix(np.asarray(msg.quat_wxyz))
         with self._lock:
             self._latest[msg.segment] = msg
+            self._received_ns[msg.segment] = self.bus.clock()  # staleness is judged on our clock
             self._history[msg.segment].append(R)
             if self.pipeline is None or len(self._latest) < len(SEGMENTS):
                 return
@@ -142,9 +143,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
 
     def step(self, now: int) -> None:
         limit = self.config.max_input_age_ms * 1e6
-        stale = [
-            s for s in SEGMENTS if s not in self._latest or now - self._latest[s].header.stamp_ns > limit
-        ]
+        stale = [s for s in SEGMENTS if s not in self._received_ns or now - self._received_ns[s] > limit]
         with self._lock:
             if stale and not self._stale:
                 self.log.warning("IMU input stale (%s): holding off joint targets", ", ".join(stale))
@@ -166,5 +165,6 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         return out
 
     def gauges(self) -> dict[str, float]:
-        age = [now_ns() - m.header.stamp_ns for m in self._latest.values()]
+        now = self.bus.clock()
+        age = [now - t for t in self._received_ns.values()]
         return {"max_input_age_ms": max(age) / 1e6 if age else -1.0}

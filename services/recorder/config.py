@@ -8,4 +8,4 @@ class RecorderConfig(ServiceConfig):
     key_expr: str = "myolink/**"
     out: str = "runs/recording-{time}.mcap"  # {time} = start time, {rig} = the rig
     flush_interval_s: float = 0.5  # a SIGKILLed recorder loses at most about this much
-    clock_period_s: float = 10.0  # measure every live service's clock offset this often (0: never)
+    clock_period_s: float = 2.0  # record every live service's clock offset this often (0: never)

@@ -15,7 +15,6 @@ import zenoh
 
 from common import streams
 from common.clock import now_ns
-from common.clocksync import measure
 from common.mcap_io import McapWriter
 from common.messages import ClockOffsets, CorruptFrame, unframe
 from common.service import Service
@@ -44,18 +43,22 @@ class RecorderService(Service[RecorderConfig]):
             self._clock_thread.start()
 
     def _measure_clocks(self) -> None:
-        """Every clock_period_s: each live service's offset, recorded on clock/offsets (it comes
-        back through our own subscription, so it lands in the file like any message)."""
-        while not self._stop_clock.wait(min(2.0, self.config.clock_period_s)):
+        """Every clock_period_s: the bus's live offset to each live service, recorded on
+        clock/offsets (it comes back through our own subscription, so it lands in the file like any
+        message), for `myolink latency` to map every host's stamps onto this clock."""
+        while not self._stop_clock.wait(self.config.clock_period_s):
+            now = self.bus.clock()
             msg = ClockOffsets(reference=self.name)
             for service in sorted(self._alive - {self.name}):
-                found = measure(self.bus, service, rounds=5, timeout_s=0.5)
-                if found is not None:
-                    msg.offset_ns[service], msg.rtt_ns[service] = found.offset_ns, found.rtt_ns
+                self.bus.clocks.want(service)
+                remote = self.bus.clocks.get(service)
+                if remote is not None:
+                    msg.offset_ns[service] = remote.offset_at(now)
+                    msg.rtt_ns[service] = remote.samples[-1].rtt_ns
+                    msg.uncertainty_ns[service] = remote.uncertainty_at(now)
+                    msg.drift_ppm[service] = round(remote.drift_ppm, 3)
             if msg.offset_ns:
                 self._offsets.put(msg)
-            if self._stop_clock.wait(max(self.config.clock_period_s - 2.0, 0.0)):
-                return
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         self._queue.append((str(sample.key_expr), sample.payload.to_bytes(), now_ns()))

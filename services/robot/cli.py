@@ -64,6 +64,7 @@ def summary_lines(summary: dict) -> list[str]:
         e, m = lat["end_to_end_ms"], lat["motion_to_joint_ms"]
         lines.append(f"  latency: sEMG → finger p50 {e['p50']:.1f} ms (p99 {e['p99']:.1f}), "
                      f"IMU → joint p50 {m.get('p50', 0):.1f} ms")  # fmt: skip
+        lines.append(f"  clocks: {lat['clock']}")
     return lines
 
 

@@ -96,6 +96,8 @@ def task_report(recording: str | Path) -> dict:
             }
         },
         "clock": lat["clock"],
+        "clock_offsets_us": lat["clock_offsets_us"],
+        "clock_offset_bounds_us": lat["clock_offset_bounds_us"],
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",
     }
     return report

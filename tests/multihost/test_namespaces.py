@@ -88,6 +88,19 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
         routers[-1].wait(10)
 
 
+# each host's CLOCK_MONOTONIC apart from the others' (the router shares the trackers' clock)
+CLOCK_OFFSETS_S = {"sensing": 3600, "robot": -120, "estimation": 777, "router": 777, "prosthesis": 45}
+
+
+def own_clock(host: str) -> list[str]:
+    """A time namespace: the host's monotonic clock CLOCK_OFFSETS_S[host] from this machine's (a
+    negative offset is capped so that the clock stays well above zero on a freshly booted machine)."""
+    offset = CLOCK_OFFSETS_S[host]
+    if offset < 0:
+        offset = -min(-offset, int(time.clock_gettime(time.CLOCK_MONOTONIC)) - 60)
+    return ["unshare", "--time", "--monotonic", str(offset), "--fork"]
+
+
 def _check_task(result: dict[str, dict]) -> dict:
     outcome = result["robot"]["outcome"]
     assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 10.0, outcome
@@ -113,10 +126,28 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
     init_credentials(credentials, ["localhost", "127.0.0.1", "198.18.0.1"], days=1)
     models = trained_models
     (tmp_path / "ns").mkdir()
+    (tmp_path / "clocks").mkdir()
     with Lab(["router", *HOSTS]) as lab:
         ns_latency = _check_task(deploy(tmp_path / "ns", credentials, models, lab.addresses["router"], 7447,
                                         prefix_of=lab.exec_prefix))  # fmt: skip
+        # the same hosts, now each with its own CLOCK_MONOTONIC (Linux time namespaces)
+        clocks = deploy(tmp_path / "clocks", credentials, models, lab.addresses["router"], 7447,
+                        prefix_of=lambda host: [*lab.exec_prefix(host), *own_clock(host)])  # fmt: skip
     assert not lab.left_over(), "namespaces left behind"
+    clocks_latency = _check_task(clocks)
+    outcome = clocks["robot"]["outcome"]
+    assert outcome["released_on_pedestal"] and outcome["pinch_held_s"] >= 3.0, outcome
+    skipped = {h: sum(svc["counters"].get("clock.unchecked", 0) for svc in r["services"].values())
+               for h, r in clocks.items()}  # fmt: skip
+    established = {f"{h}/{name}": {k.split(".")[1]: v for k, v in svc["gauges"].items() if k.endswith(".established_ms")}
+                   for h, r in clocks.items() for name, svc in r["services"].items()}  # fmt: skip
+    future = sum(svc["counters"].get("rejected.future", 0) for r in (*clocks.values(),) for svc in r["services"].values())
+    one, own = ns_latency["end_to_end_ms"]["p50"], clocks_latency["end_to_end_ms"]["p50"]
+    print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 one clock": one,
+          "own clocks": own, "comparisons skipped before an offset": skipped, "rejected as future": future,
+          "offset established after (ms)": established, "clock": clocks_latency.get("clock")}, indent=1))  # fmt: skip
+    assert future == 0
+    assert abs(own - one) < 1.0, (own, one)
     (tmp_path / "lo").mkdir()
     lo_latency = _check_task(deploy(tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port()))
     figures = {}
