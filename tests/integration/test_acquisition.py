@@ -47,7 +47,7 @@ def test_up_with_the_synthetic_operator_for_60s_keeps_rate_and_loses_nothing(tmp
     emg_t, emg_n = [], []
     imu_t = defaultdict(list)
     for m in reader.messages():
-        if m.key.endswith(streams.EMG):
+        if m.key.endswith(streams.EMG.name):
             emg_t.append(m.log_time_ns)
             emg_n.append(m.decode().samples.shape[0])
         elif "/sensors/imu/" in m.key:
@@ -90,7 +90,7 @@ def test_grip_force_recordings_go_through_zenoh_into_mcap_bit_identical(hub, tmp
     stop(rec)
     blocks: dict[str, list[np.ndarray]] = defaultdict(list)
     for m in McapReader(out).messages():
-        if m.key.endswith(streams.EMG):
+        if m.key.endswith(streams.EMG.name):
             msg = m.decode()
             assert isinstance(msg, EmgBlock)
             blocks[msg.source].append(msg.array())
