@@ -36,7 +36,7 @@ def test_intents_follow_the_synthetic_operator_at_block_rate(hub, tmp_path, mode
     assert len(intents) / span_s >= 100.0
     assert all(np.isfinite(i.force_n) and 0 <= i.force_n <= 35 for i in intents)
     assert {"open", "power"} <= {i.gesture for i in intents}
-    assert intents[-1].header.origin[0].stream == streams.EMG
+    assert intents[-1].header.origin[0].stream == streams.EMG.name
 
 
 def test_a_dead_channel_shows_in_health(hub, tmp_path, model_files):
