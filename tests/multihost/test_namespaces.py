@@ -3,8 +3,11 @@ namespaces, TLS + authentication + ACL on, compared with the same deployment on 
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -34,6 +37,11 @@ def _wait_listening(prefix: list[str], port: int, timeout_s: float = 20) -> None
     wait_until(listening, timeout_s, f"router listening on {port}")
 
 
+def signal_group(proc: subprocess.Popen, sig: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, sig)
+
+
 def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int,
            prefix_of=lambda host: [], port_of=None, restart_router_after_s: float = 0.0) -> dict[str, dict]:  # fmt: skip
     """Run the router and one `myolink up` per host; return each host's JSON summary.
@@ -43,13 +51,15 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
     argv = [*prefix_of("router"), sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
             "--credentials", str(credentials), "--listen", endpoint]  # fmt: skip
     log = open(tmp / "router.log", "ab")  # noqa: SIM115
-    routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)]
+    # each in its own session, signalled as a group: `unshare --fork` (a host's own clock) does
+    # not pass signals on to the process it runs
+    routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)]
 
     def restart_router() -> None:
-        routers[-1].kill()
+        signal_group(routers[-1], signal.SIGKILL)
         routers[-1].wait(10)
         time.sleep(1.0)  # down for a second, then back on the same endpoint
-        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT))
+        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
 
     procs: dict[str, subprocess.Popen] = {}
     timer = threading.Timer(restart_router_after_s, restart_router) if restart_router_after_s else None
@@ -65,6 +75,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
                  "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
                  "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
                 cwd=REPO, stdout=subprocess.PIPE, stderr=open(tmp / f"{host}.err", "wb"), text=True,  # noqa: SIM115
+                start_new_session=True,
             )  # fmt: skip
             wait_until(lambda events=events, proc=procs[host]: proc.poll() is not None or
                        any(e["event"] == "alive" for e in read_events(events)), 60, f"{host} services up")  # fmt: skip
@@ -83,8 +94,8 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             timer.join()
         for proc in procs.values():
             if proc.poll() is None:
-                proc.kill()
-        routers[-1].terminate()
+                signal_group(proc, signal.SIGKILL)
+        signal_group(routers[-1], signal.SIGTERM)
         routers[-1].wait(10)
 
 
