@@ -3,8 +3,11 @@ namespaces, TLS + authentication + ACL on, compared with the same deployment on 
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -34,6 +37,11 @@ def _wait_listening(prefix: list[str], port: int, timeout_s: float = 20) -> None
     wait_until(listening, timeout_s, f"router listening on {port}")
 
 
+def signal_group(proc: subprocess.Popen, sig: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, sig)
+
+
 def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int,
            prefix_of=lambda host: [], port_of=None, restart_router_after_s: float = 0.0) -> dict[str, dict]:  # fmt: skip
     """Run the router and one `myolink up` per host; return each host's JSON summary.
@@ -43,13 +51,15 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
     argv = [*prefix_of("router"), sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
             "--credentials", str(credentials), "--listen", endpoint]  # fmt: skip
     log = open(tmp / "router.log", "ab")  # noqa: SIM115
-    routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)]
+    # each in its own session, signalled as a group: `unshare --fork` (a host's own clock) does
+    # not pass signals on to the process it runs
+    routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)]
 
     def restart_router() -> None:
-        routers[-1].kill()
+        signal_group(routers[-1], signal.SIGKILL)
         routers[-1].wait(10)
         time.sleep(1.0)  # down for a second, then back on the same endpoint
-        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT))
+        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
 
     procs: dict[str, subprocess.Popen] = {}
     timer = threading.Timer(restart_router_after_s, restart_router) if restart_router_after_s else None
@@ -65,6 +75,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
                  "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
                  "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
                 cwd=REPO, stdout=subprocess.PIPE, stderr=open(tmp / f"{host}.err", "wb"), text=True,  # noqa: SIM115
+                start_new_session=True,
             )  # fmt: skip
             wait_until(lambda events=events, proc=procs[host]: proc.poll() is not None or
                        any(e["event"] == "alive" for e in read_events(events)), 60, f"{host} services up")  # fmt: skip
@@ -83,9 +94,22 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             timer.join()
         for proc in procs.values():
             if proc.poll() is None:
-                proc.kill()
-        routers[-1].terminate()
+                signal_group(proc, signal.SIGKILL)
+        signal_group(routers[-1], signal.SIGTERM)
         routers[-1].wait(10)
+
+
+# each host's CLOCK_MONOTONIC apart from the others' (the router shares the trackers' clock)
+CLOCK_OFFSETS_S = {"sensing": 3600, "robot": -120, "estimation": 777, "router": 777, "prosthesis": 45}
+
+
+def own_clock(host: str) -> list[str]:
+    """A time namespace: the host's monotonic clock CLOCK_OFFSETS_S[host] from this machine's (a
+    negative offset is capped so that the clock stays well above zero on a freshly booted machine)."""
+    offset = CLOCK_OFFSETS_S[host]
+    if offset < 0:
+        offset = -min(-offset, int(time.clock_gettime(time.CLOCK_MONOTONIC)) - 60)
+    return ["unshare", "--time", "--monotonic", str(offset), "--fork"]
 
 
 def _check_task(result: dict[str, dict]) -> dict:
@@ -113,10 +137,28 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
     init_credentials(credentials, ["localhost", "127.0.0.1", "198.18.0.1"], days=1)
     models = trained_models
     (tmp_path / "ns").mkdir()
+    (tmp_path / "clocks").mkdir()
     with Lab(["router", *HOSTS]) as lab:
         ns_latency = _check_task(deploy(tmp_path / "ns", credentials, models, lab.addresses["router"], 7447,
                                         prefix_of=lab.exec_prefix))  # fmt: skip
+        # the same hosts, now each with its own CLOCK_MONOTONIC (Linux time namespaces)
+        clocks = deploy(tmp_path / "clocks", credentials, models, lab.addresses["router"], 7447,
+                        prefix_of=lambda host: [*lab.exec_prefix(host), *own_clock(host)])  # fmt: skip
     assert not lab.left_over(), "namespaces left behind"
+    clocks_latency = _check_task(clocks)
+    outcome = clocks["robot"]["outcome"]
+    assert outcome["released_on_pedestal"] and outcome["pinch_held_s"] >= 3.0, outcome
+    skipped = {h: sum(svc["counters"].get("clock.unchecked", 0) for svc in r["services"].values())
+               for h, r in clocks.items()}  # fmt: skip
+    established = {f"{h}/{name}": {k.split(".")[1]: v for k, v in svc["gauges"].items() if k.endswith(".established_ms")}
+                   for h, r in clocks.items() for name, svc in r["services"].items()}  # fmt: skip
+    future = sum(svc["counters"].get("rejected.future", 0) for r in (*clocks.values(),) for svc in r["services"].values())
+    one, own = ns_latency["end_to_end_ms"]["p50"], clocks_latency["end_to_end_ms"]["p50"]
+    print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 one clock": one,
+          "own clocks": own, "comparisons skipped before an offset": skipped, "rejected as future": future,
+          "offset established after (ms)": established, "clock": clocks_latency.get("clock")}, indent=1))  # fmt: skip
+    assert future == 0
+    assert abs(own - one) < 1.0, (own, one)
     (tmp_path / "lo").mkdir()
     lo_latency = _check_task(deploy(tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port()))
     figures = {}
