@@ -50,6 +50,7 @@ class McapWriter:
         self._writer.add_metadata(METADATA_NAME, meta)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        self._derived_seq: dict[int, int] = {}
         self._flush_interval_ns = int(flush_interval_s * 1e9)
         self._last_flush_ns = now_ns()
         self.count = 0
@@ -83,6 +84,27 @@ class McapWriter:
             publish_time=stamp_ns + self.wall_offset_ns,
             data=json_data,
             sequence=seq & 0xFFFFFFFF,
+        )
+        self.count += 1
+
+    def write_derived(self, topic: str, schema, data: bytes, recv_ns: int) -> None:
+        """A viewer channel (common/viewer.py: a ChannelSchema and its payload), marked `derived`
+        so that our readers pass it by; numbered per channel like any other."""
+        cid = self._channels.get(topic)
+        if cid is None:
+            sid = self._schemas.get(schema.name)
+            if sid is None:
+                sid = self._schemas[schema.name] = self._writer.register_schema(
+                    name=schema.name, encoding=schema.schema_encoding, data=schema.data
+                )
+            cid = self._channels[topic] = self._writer.register_channel(
+                topic=topic, message_encoding=schema.encoding, schema_id=sid, metadata={"derived": "view"}
+            )
+        seq = self._derived_seq.get(cid, 0)
+        self._derived_seq[cid] = seq + 1
+        t = recv_ns + self.wall_offset_ns
+        self._writer.add_message(
+            channel_id=cid, log_time=t, publish_time=t, data=data, sequence=seq & 0xFFFFFFFF
         )
         self.count += 1
 
@@ -149,7 +171,8 @@ class McapReader:
             raise UserError(f"{self.path}: no such recording")
         self.report = McapReport(path=str(self.path))
 
-    def messages(self) -> Iterator[RecordedMessage]:
+    def messages(self, *, derived: bool = False) -> Iterator[RecordedMessage]:
+        """Every message in order; the viewer channels (common/viewer.py) only with `derived`."""
         channels: dict[int, Channel] = {}
         schemas: dict[int, Schema] = {}
         rep = self.report
@@ -171,6 +194,8 @@ class McapReader:
                         schema = schemas.get(ch.schema_id)
                         type_name = ch.metadata.get("type") or (schema.name if schema else "")
                         self._count(ch.topic, record)
+                        if ch.metadata.get("derived") and not derived:
+                            continue
                         yield RecordedMessage(
                             ch.topic,
                             type_name,

@@ -78,7 +78,13 @@ def _rules_for(user: str, role: Role) -> list[dict]:
     rule("subscribe", ["ingress"], ["declare_subscriber"], subscribe)
     rule("receive", ["egress"], ["put"], subscribe)
     if role.system:
-        rule("health", ["ingress"], ["put"], [streams.HEALTH.at(user).name])
+        # its own member of every per-service family (health/<user>, log/<user>)
+        rule(
+            "health",
+            ["ingress"],
+            ["put"],
+            [s.at(user).name for s in streams.TABLE if s.writer == streams.EACH_SERVICE],
+        )
         rule("alive", ["ingress", "egress"], ["liveliness_token", "declare_liveliness_subscriber",
              "liveliness_query", "reply"], ["alive/**"])  # fmt: skip
     if role.answers_ctl:

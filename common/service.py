@@ -20,7 +20,7 @@ from common.bus import Bus, BusConfig
 from common.clock import now_ns
 from common.config import section
 from common.faults import FaultSpec
-from common.messages import Health
+from common.messages import Health, LogRecord
 from common.rate import RateLoop
 
 HEALTH_PERIOD_NS = 500_000_000
@@ -135,6 +135,32 @@ class Runner:
         self._health.put(self.health(status="stopping"))
 
 
+class BusLogHandler(logging.Handler):
+    """This process's `myolink.*` log lines, INFO and above, on `log/<service>`: viewers show them
+    (Foxglove's Log panel) and the recorder keeps them with the data they explain."""
+
+    def __init__(self, bus: Bus, service: str, level: int = logging.INFO) -> None:
+        super().__init__(level)
+        self._pub = bus.publisher(streams.LOG.at(service))
+        self._service = service
+        self._lock = threading.Lock()
+        self._inside = threading.local()  # a line logged while publishing one must not recurse
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if getattr(self._inside, "busy", False):
+            return
+        self._inside.busy = True
+        try:
+            with self._lock:
+                self._pub.put(LogRecord(service=self._service, level=record.levelname,
+                                        message=record.getMessage()[:2000], logger=record.name,
+                                        file=record.pathname, line=record.lineno))  # fmt: skip
+        except Exception:  # the log must never take the service down
+            pass
+        finally:
+            self._inside.busy = False
+
+
 def set_realtime(priority: int, log: logging.Logger) -> bool:
     """SCHED_FIFO for the calling thread (the loop), so a loaded machine wakes it on time."""
     import os
@@ -165,6 +191,8 @@ def run_service(service_cls: type[Service], tree: dict, *, source: str = "config
     install_stop_signals(stop)
     log = logging.getLogger(f"myolink.{service_cls.name}")
     with Bus(bus_config, rig=rig, service=service_cls.name) as bus:
+        to_bus = BusLogHandler(bus, service_cls.name)
+        logging.getLogger("myolink").addHandler(to_bus)
         service = service_cls(config, bus)
         service.start()
         runner = Runner(service, stop)
@@ -175,4 +203,5 @@ def run_service(service_cls: type[Service], tree: dict, *, source: str = "config
         finally:
             service.stop()
             time.sleep(0.05)  # let the last health message leave before the session closes
+            logging.getLogger("myolink").removeHandler(to_bus)
     log.info("%s stopped", service_cls.name)

@@ -23,9 +23,9 @@ from common.messages.base import Message
 from common.messages.intent import HandIntent, JointTarget
 from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue
-from common.messages.robot import RobotState
+from common.messages.robot import RobotScene, RobotState
 from common.messages.sensors import EmgBlock, ImuSample
-from common.messages.system import ClockOffsets, Health, Probe
+from common.messages.system import ClockOffsets, Health, LogRecord, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
 M = TypeVar("M", bound=Message)
@@ -80,15 +80,19 @@ JOINT_TARGET = Stream("arm/joint_target", JointTarget, "arm_tracker", ("robot",)
 HAND_INTENT = Stream("hand/intent", HandIntent, "hand_tracker", ("robot", "prosthesis"), express=True,
                      doc="gesture + grasp force for the robot hand and the prosthesis")  # fmt: skip
 ROBOT_STATE = Stream("robot/state", RobotState, "robot", doc="the simulated arm and hand, 100 Hz")
+ROBOT_SCENE = Stream(
+    "robot/scene", RobotScene, "robot", doc="every simulated body's pose, for viewers, 20 Hz"
+)
 PROSTHESIS_STATE = Stream("prosthesis/state", ProsthesisState, "prosthesis",
                           doc="the prosthetic hand's cylinders and forces, 100 Hz")  # fmt: skip
 CLOCK_OFFSETS = Stream("clock/offsets", ClockOffsets, "recorder",
                        doc="NTP-style clock offsets of every live service, for offline latency")  # fmt: skip
 HEALTH = Stream("health/*", Health, EACH_SERVICE, ("supervisor",), doc="each service's counters, 2 Hz")
+LOG = Stream("log/*", LogRecord, EACH_SERVICE, doc="each service's log lines, INFO and above")
 PROBE = Stream("test/*", Probe, "loadgen", doc="synthetic load and transport probes")
 
 TABLE: tuple[Stream, ...] = (EMG, IMU, TRUTH_ARM, TRUTH_HAND, CUE, JOINT_TARGET, HAND_INTENT,
-                             ROBOT_STATE, PROSTHESIS_STATE, CLOCK_OFFSETS, HEALTH, PROBE)  # fmt: skip
+                             ROBOT_STATE, ROBOT_SCENE, PROSTHESIS_STATE, CLOCK_OFFSETS, HEALTH, LOG, PROBE)  # fmt: skip
 RECORDER = "recorder"  # reads every stream (and is given that right once, as `myolink/**`)
 
 

@@ -17,8 +17,9 @@ from common.messages.intent import GESTURES, HandIntent, JointTarget
 from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue
 from common.messages.robot import RobotState
+from common.messages.schema import json_schema
 from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
-from common.messages.system import ClockOffsets, Health, Probe
+from common.messages.system import ClockOffsets, Health, LogRecord, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
 _encoder = msgspec.msgpack.Encoder()
@@ -45,20 +46,6 @@ def encode(msg: Message) -> bytes:
     return frame(_encoder.encode(msg))
 
 
-def json_schema(msg_type: type[Message]) -> dict:
-    """JSON Schema with the message itself at top level (`"type": "object"`), as Foxglove wants."""
-    schema = msgspec.json.schema(msg_type)
-    ref = schema.pop("$ref", None)
-    defs = schema.get("$defs", {})
-    if ref:
-        name = ref.rsplit("/", 1)[-1]
-        top = dict(defs.pop(name))
-        if defs:
-            top["$defs"] = defs
-        return top
-    return schema
-
-
 __all__ = [
     "GESTURES",
     "OPEN_HOP",
@@ -76,6 +63,7 @@ __all__ = [
     "Hop",
     "ImuSample",
     "JointTarget",
+    "LogRecord",
     "Message",
     "NDArray",
     "Origin",

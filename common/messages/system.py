@@ -32,3 +32,14 @@ class ClockOffsets(Message):
     rtt_ns: dict[str, int] = {}  # the best exchange's round trip
     uncertainty_ns: dict[str, int] = {}  # a bound on the offset's error at the stamp (drift included)
     drift_ppm: dict[str, float] = {}  # the service's clock rate against the reference's
+
+
+class LogRecord(Message):
+    """One log line of a service, on `log/<service>` (INFO and above), for viewers and recordings."""
+
+    service: str
+    level: str  # DEBUG, INFO, WARNING, ERROR, CRITICAL
+    message: str
+    logger: str = ""
+    file: str = ""
+    line: int = 0

@@ -9,3 +9,6 @@ class RecorderConfig(ServiceConfig):
     out: str = "runs/recording-{time}.mcap"  # {time} = start time, {rig} = the rig
     flush_interval_s: float = 0.5  # a SIGKILLed recorder loses at most about this much
     clock_period_s: float = 2.0  # record every live service's clock offset this often (0: never)
+    # also write the channels viewers draw (common/viewer.py: sEMG RMS, the robot's 3D scene,
+    # fingertip force arrows, service logs), as the live view sends them
+    viewer_channels: bool = True

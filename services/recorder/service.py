@@ -13,7 +13,7 @@ import time
 import msgspec
 import zenoh
 
-from common import streams
+from common import streams, viewer
 from common.clock import now_ns
 from common.mcap_io import McapWriter
 from common.messages import ClockOffsets, CorruptFrame, unframe
@@ -77,8 +77,15 @@ class RecorderService(Service[RecorderConfig]):
                 self.bus.reject("decode", key, e)
                 continue
             h = msg.header
-            self.writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, h.stamp_ns, h.seq)
+            # publish time: the source stamp on our clock (through its offset; until one is
+            # known, the receive time), so a viewer's timeline is right across hosts
+            source = self.bus.clocks.get(h.hops[0].service) if h.hops else None
+            stamp = h.stamp_ns - source.offset_at(recv_ns) if source is not None else recv_ns
+            self.writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, stamp, h.seq)
             counters.add("written")
+            if self.config.viewer_channels:
+                for topic, schema, data in viewer.derived(key, msg, recv_ns + self.writer.wall_offset_ns):
+                    self.writer.write_derived(topic, schema, data, recv_ns)
 
     def step(self, now: int) -> None:
         self._write_pending()

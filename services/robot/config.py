@@ -6,6 +6,7 @@ from common.service import ServiceConfig
 class RobotConfig(ServiceConfig):
     rate_hz: float = 1000.0  # control and physics, 1 ms per step
     state_rate_hz: float = 100.0
+    scene_rate_hz: float = 20.0  # robot/scene: body poses for viewers (Foxglove's 3D panel)
     max_target_age_ms: float = 100.0  # older joint targets: hold position and damp
     max_intent_age_ms: float = 150.0  # older intent while holding: keep at least f_min_n
     f_min_n: float = 2.0  # minimum holding force (docs/algorithms.md)

@@ -14,7 +14,9 @@ import numpy as np
 
 from common import streams
 from common.messages import HandIntent, Header, JointTarget, RobotState
+from common.messages.robot import RobotScene
 from common.service import Service
+from services.robot import viewer_scene
 from services.robot.config import RobotConfig
 from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
@@ -44,6 +46,11 @@ class RobotService(Service[RobotConfig]):
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
+        self._states_per_scene = max(1, round(self.config.state_rate_hz / self.config.scene_rate_hz))
+        self._scene_pub = self.bus.publisher(streams.ROBOT_SCENE)
+        self._body_names = viewer_scene.body_names(self.sim.model)
+        self._shapes = viewer_scene.shapes(self.sim.model)
+        self._scenes = 0
         self._step_count = 0
         self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
         self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0,
@@ -103,6 +110,8 @@ class RobotService(Service[RobotConfig]):
         if self._step_count % self._steps_per_state == 0:
             self._track_outcome()
             self._publish(now)
+            if self._step_count % (self._steps_per_state * self._states_per_scene) == 0:
+                self._publish_scene(now)
 
     def _hand(self, intent: HandIntent | None, new: bool, now: int) -> None:
         c = self.config
@@ -192,6 +201,20 @@ class RobotService(Service[RobotConfig]):
             )
         )
         self._flags.clear()
+
+    def _publish_scene(self, now: int) -> None:
+        """Poses for viewers; the geometry again every 20th time (a viewer that joins late gets it)."""
+        sim = self.sim
+        self._scene_pub.put(RobotScene(
+            header=Header(stamp_ns=now),
+            bodies=viewer_scene.body_poses(sim.model, sim.data, self._body_names),
+            shapes=self._shapes if self._scenes % 20 == 0 else [],
+            fingertip_force_n=sim.fingertip_forces(),
+            fingertip_pos_m={f: sim.data.site_xpos[i].tolist() for f, i in sim.tip_site.items()},
+            joint_rad=sim.q.tolist(),
+            finger_rad=sim.finger_q.tolist(),
+        ))  # fmt: skip
+        self._scenes += 1
 
     def status(self) -> str:
         return "ok" if self.arm_mode == "tracking" and self.hand_mode == "tracking" else "degraded"

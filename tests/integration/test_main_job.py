@@ -97,3 +97,32 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     )
     assert summary["services"]["hand_tracker"]["restarts"] == 1
     assert summary["services"]["arm_tracker"]["restarts"] == 1
+    check_recording_in_foxglove(tmp_path / "run" / "recording.mcap", tmp_path)
+
+
+def check_recording_in_foxglove(path, tmp_path) -> None:
+    """The main job's recording as Foxglove reads it: every channel's schema through its parser,
+    JSON messages through ajv, the 3D scene decoded, its transforms against MuJoCo within 1 mm."""
+    from tests.interop.recording import read_as_foxglove, transform_errors_mm
+
+    seen = read_as_foxglove(path)
+    topics = seen["topics"]
+    bad = {
+        t: (v.get("error"), v.get("firstInvalid"))
+        for t, v in topics.items()
+        if not v["parsed"] or v["invalid"]
+    }
+    assert bad == {}
+    for view in ("view/tf", "view/scene", "view/emg", "view/log"):
+        assert any(t.endswith(view) and v["messages"] > 0 for t, v in topics.items()), (view, sorted(topics))
+    layout = json.loads((REPO / "deploy" / "foxglove" / "layout.json").read_text())
+    used = {v["value"].split(".")[0] for cfg in layout["configById"].values() for v in cfg.get("paths", [])}
+    used |= set(layout["configById"]["3D!scene"]["topics"]) | {
+        layout["configById"]["RosOut!log"]["topicToRender"]
+    }
+    missing = {u for u in used if u.replace("myolink/default/", "myolink/main/", 1) not in topics}
+    assert missing == set(), "the shipped layout names topics the main job does not record"
+    errors = transform_errors_mm(path, seen["tf"])
+    print(f"\nFoxglove read {len(topics)} channels, {sum(v['messages'] for v in topics.values())} messages; "
+          f"3D transforms vs MuJoCo: {len(errors)} body positions, max {errors.max():.4f} mm")  # fmt: skip
+    assert len(errors) > 100 and errors.max() < 1.0
