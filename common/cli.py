@@ -294,7 +294,7 @@ def cmd_health(args: argparse.Namespace) -> int:
 def cmd_router(args: argparse.Namespace) -> int:
     from common.router import router_config, run_router
 
-    conf = router_config(args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl)
+    conf = router_config(args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl, rig=args.rig)
     if args.duration:
         stop_after(args.duration)
     run_router(conf)
@@ -313,7 +313,7 @@ def cmd_security_init(args: argparse.Namespace) -> int:
 def cmd_security_acl(args: argparse.Namespace) -> int:
     from common.security import router_json5
 
-    text = router_json5()
+    text = router_json5(args.rig)
     if args.write:
         Path(args.write).write_text(text)
     else:
@@ -481,6 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--credentials", help="folder from `myolink security init` (TLS keys, user dictionary)")
     p.add_argument("--mtls", action="store_true", help="require client certificates too")
     p.add_argument("--no-acl", action="store_true", help="authenticate but do not restrict (debugging only)")
+    p.add_argument("--rig", help="the rig the access rules are for (default: the config file's rules, rig 'default')")
     p.add_argument("--duration", type=float, default=0.0)
     p.add_argument("--log-level", default="INFO")
     p.set_defaults(func=cmd_router)
@@ -498,6 +499,7 @@ def build_parser() -> argparse.ArgumentParser:
         "acl", help="print (or --write) deploy/zenoh/router.json5 from the stream and role tables"
     )
     p.add_argument("--write", help="file to write")
+    p.add_argument("--rig", default="default", help="the rig the rules are for")
     p.set_defaults(func=cmd_security_acl)
 
     p = sub.add_parser("services", help="list the services")

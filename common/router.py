@@ -3,7 +3,8 @@
 Starts from a zenoh json5 file (deploy/zenoh/router.json5 is the secure default: TLS endpoint,
 user/password authentication, the ACL of common/security.py), then applies what the command
 line says: listen endpoints, the credentials folder, mTLS. Multicast scouting stays off; the
-admin space is on (read-only), so `myolink ctl`-style queries on `@/**` can inspect it.
+admin space is on (read-only), but the ACL's default deny covers it too: an authenticated user
+sees nothing under `@/**` unless a rule names it (none does).
 """
 
 from __future__ import annotations
@@ -17,13 +18,15 @@ from pathlib import Path
 import zenoh
 
 from common.errors import UserError
-from common.security import acl_config, router_settings
+from common.security import DEFAULT_RIG, acl_config, router_settings
 
 log = logging.getLogger("myolink.router")
 
 
 def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = False,
-                  acl: bool = True) -> zenoh.Config:  # fmt: skip
+                  acl: bool = True, rig: str | None = None) -> zenoh.Config:  # fmt: skip
+    """`rig`: the rules are made for this rig from the tables now (default: the file's own, or
+    the default rig's)."""
     if config_file and not Path(config_file).exists():
         raise UserError(f"router config {config_file} not found")
     conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
@@ -37,8 +40,10 @@ def router_config(config_file: str | None, listen: list[str], credentials: str |
     if credentials:
         for path, value in router_settings(Path(credentials), mtls).items():
             conf.insert_json5(path, json.dumps(value))
-        if acl and not json.loads(conf.get_json("access_control")).get("enabled"):
-            conf.insert_json5("access_control", json.dumps(acl_config()))
+        if acl and (rig is not None or not json.loads(conf.get_json("access_control")).get("enabled")):
+            conf.insert_json5("access_control", json.dumps(acl_config(rig or DEFAULT_RIG)))
+        elif not acl:
+            conf.insert_json5("access_control", json.dumps({"enabled": False}))
     elif any(e.startswith(("tls/", "quic/")) for e in json.loads(conf.get_json("listen/endpoints")) or []):
         raise UserError("a TLS endpoint needs --credentials DIR (myolink security init makes one)")
     return conf

@@ -22,7 +22,7 @@ from pathlib import Path
 from common import keys, streams
 from common.errors import UserError
 
-ANY_RIG = "myolink/*"
+DEFAULT_RIG = "default"
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,9 @@ class Role:
 
     asks: tuple[str, ...] = ()  # control endpoints below ctl/ it may query: "*/clock", "**"
     answers_ctl: bool = True  # serves ctl/<own name>/**
-    system: bool = True  # health and liveliness of its own
-    reads_everything: bool = False  # the recorder: one `myolink/**` subscription
+    system: bool = True  # health, log and liveliness token of its own
+    reads_everything: bool = False  # the recorder: one `myolink/<rig>/**` subscription
+    watches_alive: bool = False  # may see every service's liveliness token (supervisor, recorder)
 
 
 # Which streams a role publishes and subscribes come from the stream table (common/streams.py).
@@ -42,8 +43,8 @@ ROLES: dict[str, Role] = {
     "hand_tracker": Role(),
     "robot": Role(),
     "prosthesis": Role(),
-    "recorder": Role(asks=("*/clock",), reads_everything=True),  # offsets for offline latency
-    "supervisor": Role(asks=("**",), answers_ctl=False),
+    "recorder": Role(asks=("*/clock",), reads_everything=True, watches_alive=True),  # offsets for latency
+    "supervisor": Role(asks=("**",), answers_ctl=False, watches_alive=True),
     "ctl": Role(asks=("**",), answers_ctl=False),  # `myolink ctl`: the experimenter
 }
 
@@ -56,18 +57,15 @@ def subscribes(user: str, role: Role) -> list[str]:
     return ["**"] if role.reads_everything else [s.name for s in streams.read_by(user)]
 
 
-def _k(stream: str) -> str:
-    # a declaration wider than the rule's key does not match it, so "everything" is spelt as such
-    return f"{keys.ROOT}/**" if stream == "**" else f"{ANY_RIG}/{stream}"
-
-
-def _rules_for(user: str, role: Role) -> list[dict]:
+def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
+    """Every right of `user` on rig `rig` only: a key of another rig, or a wildcard reaching every
+    rig (a declaration wider than a rule's key never matches it), is refused."""
     rules: list[dict] = []
 
-    def rule(what: str, flows: list[str], messages: list[str], streams: list[str]) -> None:
-        if streams:
+    def rule(what: str, flows: list[str], messages: list[str], names: list[str]) -> None:
+        if names:
             rules.append({"id": f"{user}:{what}", "permission": "allow", "flows": flows,
-                          "messages": messages, "key_exprs": [_k(s) for s in streams]})  # fmt: skip
+                          "messages": messages, "key_exprs": [keys.key(rig, n) for n in names]})  # fmt: skip
 
     publish, subscribe = publishes(user), subscribes(user, role)
     rule("publish", ["ingress"], ["put"], publish)
@@ -85,8 +83,11 @@ def _rules_for(user: str, role: Role) -> list[dict]:
             ["put"],
             [s.at(user).name for s in streams.TABLE if s.writer == streams.EACH_SERVICE],
         )
-        rule("alive", ["ingress", "egress"], ["liveliness_token", "declare_liveliness_subscriber",
-             "liveliness_query", "reply"], ["alive/**"])  # fmt: skip
+        # a token only under its own name: no one can keep a dead service looking alive
+        rule("alive", ["ingress"], ["liveliness_token"], [keys.alive(user)])
+    if role.watches_alive:
+        rule("watch_alive", ["ingress"], ["declare_liveliness_subscriber", "liveliness_query"], ["alive/**"])
+        rule("see_alive", ["egress"], ["liveliness_token", "reply"], ["alive/**"])
     if role.answers_ctl:
         rule("serve_ctl", ["ingress"], ["declare_queryable", "reply"], [f"ctl/{user}/**"])
         rule("get_ctl_queries", ["egress"], ["query"], [f"ctl/{user}/**"])
@@ -102,12 +103,13 @@ def _rules_for(user: str, role: Role) -> list[dict]:
     return rules
 
 
-def acl_config(roles: dict[str, Role] | None = None) -> dict:
-    """The zenoh `access_control` block: default deny, one subject and one policy per user."""
+def acl_config(rig: str = DEFAULT_RIG, roles: dict[str, Role] | None = None) -> dict:
+    """The zenoh `access_control` block for one rig: default deny, one subject and one policy per user."""
     roles = ROLES if roles is None else roles
+    keys.check_chunk(rig)
     rules, subjects, policies = [], [], []
     for user, role in roles.items():
-        mine = _rules_for(user, role)
+        mine = _rules_for(user, role, rig)
         rules += mine
         subjects.append({"id": user, "usernames": [user]})
         policies.append({"id": user, "rules": [r["id"] for r in mine], "subjects": [user]})
@@ -192,8 +194,9 @@ def router_settings(credentials: Path, mtls: bool = False) -> dict[str, object]:
     }
 
 
-def router_json5() -> str:
-    """deploy/zenoh/router.json5: the secure router; credentials' paths come from --credentials."""
+def router_json5(rig: str = DEFAULT_RIG) -> str:
+    """deploy/zenoh/router.json5: the secure router for rig `rig` (`myolink router --rig NAME`
+    makes the rules for another at start); credentials' paths come from --credentials."""
     import json
 
     body = {
@@ -201,8 +204,9 @@ def router_json5() -> str:
         "listen": {"endpoints": ["tls/0.0.0.0:7447"]},
         "scouting": {"multicast": {"enabled": False}},
         "adminspace": {"enabled": True, "permissions": {"read": True, "write": False}},
-        "access_control": acl_config(),
+        "access_control": acl_config(rig),
     }
-    header = ("// Generated by `myolink security acl --write deploy/zenoh/router.json5` from common/security.py.\n"
-              "// Run: myolink router --config deploy/zenoh/router.json5 --credentials DIR\n")  # fmt: skip
+    header = (f"// Generated by `myolink security acl --write deploy/zenoh/router.json5` for rig {rig!r} from\n"
+              "// common/streams.py and common/security.py.\n"
+              "// Run: myolink router --config deploy/zenoh/router.json5 --credentials DIR [--rig NAME]\n")  # fmt: skip
     return header + json.dumps(body, indent=2) + "\n"

@@ -27,7 +27,7 @@ def test_only_the_owners_may_put_actuator_commands():
         s.name
         for s in (streams.HAND_INTENT, streams.JOINT_TARGET, streams.ROBOT_STATE, streams.PROSTHESIS_STATE)
     ]
-    owners = {k: [u for u, exprs in puts.items() if f"myolink/*/{k}" in exprs] for k in names}
+    owners = {k: [u for u, exprs in puts.items() if f"myolink/default/{k}" in exprs] for k in names}
     assert owners == {"hand/intent": ["hand_tracker"], "arm/joint_target": ["arm_tracker"],
                       "robot/state": ["robot"], "prosthesis/state": ["prosthesis"]}  # fmt: skip
     assert acl["default_permission"] == "deny"
@@ -37,4 +37,12 @@ def test_only_the_owners_may_put_actuator_commands():
 def test_the_recorder_may_ask_only_for_clocks():
     acl = acl_config()
     asks = [r["key_exprs"] for r in acl["rules"] if r["id"] == "recorder:ask_ctl"]
-    assert asks == [["myolink/*/ctl/*/clock"]]
+    assert asks == [["myolink/default/ctl/*/clock"]]
+
+
+def test_every_rule_names_its_rig_and_a_token_only_its_own_name():
+    acl = acl_config("lab1")
+    assert all(k.startswith("myolink/lab1/") for r in acl["rules"] for k in r["key_exprs"])
+    tokens = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"]
+              if r["flows"] == ["ingress"] and r["messages"] == ["liveliness_token"]}  # fmt: skip
+    assert tokens["robot"] == ["myolink/lab1/alive/robot"] and tokens["prosthesis"] == ["myolink/lab1/alive/prosthesis"]

@@ -11,7 +11,7 @@ from common.cli import CommandLine, run_as
 def register(cli: CommandLine) -> None:
     p = cli.add("record", cmd_record, "record every myolink/** message into an MCAP file")
     p.add_argument("--out", "-o", help="output file ({time} and {rig} are filled in)")
-    p.add_argument("--key", help="key expression to record (default myolink/**)")
+    p.add_argument("--key", help="key expression to record (default: this rig, myolink/<rig>/**)")
     p.add_argument("--duration", type=float, default=0.0)
 
 

@@ -13,7 +13,7 @@ import time
 import msgspec
 import zenoh
 
-from common import streams, viewer
+from common import keys, streams, viewer
 from common.clock import now_ns
 from common.mcap_io import McapWriter
 from common.messages import ClockOffsets, CorruptFrame, unframe
@@ -27,13 +27,15 @@ class RecorderService(Service[RecorderConfig]):
     config_type = RecorderConfig
 
     def start(self) -> None:
+        # its own rig's keys, not myolink/**: on a secured router the recorder may read only those
+        self.key_expr = self.config.key_expr or keys.key(self.bus.rig, "**")
         path = self.config.out.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.bus.rig)
         self.writer = McapWriter(
             path, flush_interval_s=self.config.flush_interval_s, info={"rig": self.bus.rig}
         )
-        self.log.info("recording %s into %s", self.config.key_expr, path)
+        self.log.info("recording %s into %s", self.key_expr, path)
         self._queue: collections.deque[tuple[str, bytes, int]] = collections.deque()
-        self.bus.subscribe_raw(self.config.key_expr, self._on_sample)
+        self.bus.subscribe_raw(self.key_expr, self._on_sample)
         self._alive: set[str] = set()
         self._stop_clock = threading.Event()
         if self.config.clock_period_s > 0:

@@ -30,7 +30,7 @@ def credentials(tmp_path_factory) -> Path:
 def router(credentials, tmp_path):
     port = free_loopback_port()
     argv = [sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
-            "--credentials", str(credentials), "--listen", f"tls/127.0.0.1:{port}"]  # fmt: skip
+            "--credentials", str(credentials), "--listen", f"tls/127.0.0.1:{port}", "--rig", "sec"]  # fmt: skip
     log = open(tmp_path / "router.log", "wb")  # noqa: SIM115  (closed with the process)
     proc = subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
     endpoint = f"tls/127.0.0.1:{port}"

@@ -41,7 +41,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
     `restart_router_after_s` (from the last host's start) kills the router and starts it again."""
     endpoint = f"tls/{router_ip}:{port}"
     argv = [*prefix_of("router"), sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
-            "--credentials", str(credentials), "--listen", endpoint]  # fmt: skip
+            "--credentials", str(credentials), "--listen", endpoint, "--rig", "lab"]  # fmt: skip
     log = open(tmp / "router.log", "ab")  # noqa: SIM115
     routers = [subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)]
 

@@ -1,0 +1,158 @@
+"""The secured router attacked with raw zenoh sessions (zenoh's own client, not our bus): one test
+per hole a probe found and per refusal that already held. Loopback only; certificates made here."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from common.security import CA_FILE, init_credentials, password_file
+from common.supervisor import free_loopback_port
+from tests.procs import REPO, stop
+
+pytestmark = pytest.mark.integration
+RIG = "sec"
+
+
+def raw(endpoint: str, credentials: Path | None, user: str, password: str | None = None, tls: bool = True) -> zenoh.Session:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    if credentials is not None:
+        pw = password if password is not None else password_file(credentials, user).read_text().strip()
+        conf.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
+        conf.insert_json5("transport/auth/usrpwd/password", json.dumps(pw))
+        if tls:
+            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(credentials / CA_FILE)))
+    return zenoh.open(conf)
+
+
+@pytest.fixture(scope="module")
+def secured(tmp_path_factory):
+    creds = tmp_path_factory.mktemp("attack-creds")
+    init_credentials(creds, ["localhost", "127.0.0.1"], days=1)
+    port = free_loopback_port()
+    endpoint = f"tls/127.0.0.1:{port}"
+    log = tmp_path_factory.mktemp("attack-router") / "router.log"
+    proc = subprocess.Popen([sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
+                             "--credentials", str(creds), "--listen", endpoint, "--rig", RIG],
+                            cwd=REPO, stdout=open(log, "wb"), stderr=subprocess.STDOUT)  # noqa: SIM115  # fmt: skip
+    deadline = time.monotonic() + 20
+    while True:
+        try:
+            raw(endpoint, creds, "ctl").close()
+            break
+        except zenoh.ZError:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise AssertionError(log.read_text()) from None
+            time.sleep(0.2)
+    yield endpoint, creds, log
+    stop(proc)
+
+
+def key(name: str, rig: str = RIG) -> str:
+    return f"myolink/{rig}/{name}"
+
+
+def collect(session: zenoh.Session, key_expr: str) -> tuple[list[str], zenoh.Subscriber]:
+    got: list[str] = []
+    sub = session.declare_subscriber(key_expr, lambda s: got.append(str(s.key_expr)))
+    return got, sub
+
+
+# -- refusals that held before ----------------------------------------------------------------------
+def test_a_wrong_password_plaintext_or_no_credentials_are_refused(secured):
+    endpoint, creds, _ = secured
+    port = endpoint.rsplit(":", 1)[1]
+    for attempt in (lambda: raw(endpoint, creds, "robot", password="guess"),
+                    lambda: raw(f"tcp/127.0.0.1:{port}", creds, "robot", tls=False),
+                    lambda: raw(endpoint, None, "robot")):  # fmt: skip
+        with pytest.raises(zenoh.ZError):
+            attempt().close()
+
+
+def test_a_put_outside_the_roles_streams_never_arrives(secured):
+    endpoint, creds, _ = secured
+    robot, intruder, hand = raw(endpoint, creds, "robot"), raw(endpoint, creds, "prosthesis"), raw(endpoint, creds, "hand_tracker")
+    try:
+        got, _sub = collect(robot, key("hand/intent"))
+        time.sleep(0.5)
+        for _ in range(20):
+            intruder.put(key("hand/intent"), b"x")  # the prosthesis does not write intents
+        time.sleep(0.5)
+        assert got == []
+        for _ in range(20):
+            hand.put(key("hand/intent"), b"x")  # the hand tracker does
+        time.sleep(0.5)
+        assert len(got) > 0
+    finally:
+        for s in (robot, intruder, hand):
+            s.close()
+
+
+# -- holes ------------------------------------------------------------------------------------------
+def test_1_no_role_can_declare_another_services_liveliness(secured):
+    endpoint, creds, _ = secured
+    watcher, intruder = raw(endpoint, creds, "supervisor"), raw(endpoint, creds, "prosthesis")
+    try:
+        seen: list[str] = []
+        watcher.liveliness().declare_subscriber(key("alive/**"), lambda s: seen.append(str(s.key_expr)), history=True)
+        time.sleep(0.3)
+        fake = intruder.liveliness().declare_token(key("alive/robot"))  # posing as the robot
+        own = intruder.liveliness().declare_token(key("alive/prosthesis"))
+        time.sleep(1.0)
+        assert key("alive/prosthesis") in seen, "a service's own token still reaches the supervisor"
+        assert key("alive/robot") not in seen
+        fake.undeclare()
+        own.undeclare()
+    finally:
+        watcher.close()
+        intruder.close()
+
+
+def test_2_rules_name_the_rig_so_no_wildcard_across_rigs_gets_through(secured):
+    """(Every rule naming its own rig, so nothing of another rig is allowed at all, is checked on
+    the generated rules in test_security_config.py.)"""
+    endpoint, creds, _ = secured
+    robot, arm = raw(endpoint, creds, "robot"), raw(endpoint, creds, "arm_tracker")
+    try:
+        got, _sub = collect(robot, key("arm/joint_target"))
+        every_rig, _sub2 = collect(robot, "myolink/*/arm/joint_target")  # listening to all rigs
+        time.sleep(0.5)
+        for _ in range(20):
+            arm.put("myolink/*/arm/joint_target", b"x")  # every rig at once
+        time.sleep(0.5)
+        assert got == []
+        arm.put(key("arm/joint_target"), b"ok")
+        time.sleep(0.5)
+        assert got == [key("arm/joint_target")], got
+        assert every_rig == [], every_rig
+    finally:
+        robot.close()
+        arm.close()
+
+
+def test_3_the_recorder_may_ask_for_clocks_only(secured):
+    endpoint, creds, _ = secured
+    robot, recorder, operator = raw(endpoint, creds, "robot"), raw(endpoint, creds, "recorder"), raw(endpoint, creds, "ctl")
+    try:
+        for verb in ("status", "faults", "clock"):
+            robot.declare_queryable(key(f"ctl/robot/{verb}"), lambda q: q.reply(q.key_expr, b"{}"))
+        time.sleep(0.5)
+
+        def answers(session: zenoh.Session, verb: str) -> int:
+            return sum(1 for r in session.get(key(f"ctl/robot/{verb}"), timeout=1.0) if r.ok is not None)
+
+        assert answers(recorder, "clock") == 1
+        assert answers(recorder, "status") == 0 and answers(recorder, "faults") == 0
+        assert answers(operator, "faults") == 1  # the experimenter still may
+    finally:
+        for s in (robot, recorder, operator):
+            s.close()
