@@ -294,7 +294,9 @@ def cmd_health(args: argparse.Namespace) -> int:
 def cmd_router(args: argparse.Namespace) -> int:
     from common.router import router_config, run_router
 
-    conf = router_config(args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl, rig=args.rig)
+    conf = router_config(
+        args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl, rig=args.rig
+    )
     if args.duration:
         stop_after(args.duration)
     run_router(conf)
@@ -481,7 +483,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--credentials", help="folder from `myolink security init` (TLS keys, user dictionary)")
     p.add_argument("--mtls", action="store_true", help="require client certificates too")
     p.add_argument("--no-acl", action="store_true", help="authenticate but do not restrict (debugging only)")
-    p.add_argument("--rig", help="the rig the access rules are for (default: the config file's rules, rig 'default')")
+    p.add_argument(
+        "--rig", help="the rig the access rules are for (default: the config file's rules, rig 'default')"
+    )
     p.add_argument("--duration", type=float, default=0.0)
     p.add_argument("--log-level", default="INFO")
     p.set_defaults(func=cmd_router)

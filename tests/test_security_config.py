@@ -45,4 +45,6 @@ def test_every_rule_names_its_rig_and_a_token_only_its_own_name():
     assert all(k.startswith("myolink/lab1/") for r in acl["rules"] for k in r["key_exprs"])
     tokens = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"]
               if r["flows"] == ["ingress"] and r["messages"] == ["liveliness_token"]}  # fmt: skip
-    assert tokens["robot"] == ["myolink/lab1/alive/robot"] and tokens["prosthesis"] == ["myolink/lab1/alive/prosthesis"]
+    assert tokens["robot"] == ["myolink/lab1/alive/robot"] and tokens["prosthesis"] == [
+        "myolink/lab1/alive/prosthesis"
+    ]

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import msgspec
+
 from common.service import ServiceConfig
 
 
@@ -10,4 +12,6 @@ class ViewConfig(ServiceConfig):
     key_expr: str = "myolink/**"
     max_rate_hz: float = 50.0  # per channel, the newest message: a browser does not need 1 kHz; 0: all
     # streams sent whole, every message in order (events, and the scene's occasional geometry)
-    unthinned: list[str] = ["log/", "protocol/", "robot/scene", "clock/"]
+    unthinned: list[str] = msgspec.field(
+        default_factory=lambda: ["log/", "protocol/", "robot/scene", "clock/"]
+    )

@@ -20,7 +20,9 @@ pytestmark = pytest.mark.integration
 RIG = "sec"
 
 
-def raw(endpoint: str, credentials: Path | None, user: str, password: str | None = None, tls: bool = True) -> zenoh.Session:
+def raw(
+    endpoint: str, credentials: Path | None, user: str, password: str | None = None, tls: bool = True
+) -> zenoh.Session:
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
@@ -30,7 +32,9 @@ def raw(endpoint: str, credentials: Path | None, user: str, password: str | None
         conf.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
         conf.insert_json5("transport/auth/usrpwd/password", json.dumps(pw))
         if tls:
-            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(credentials / CA_FILE)))
+            conf.insert_json5(
+                "transport/link/tls/root_ca_certificate", json.dumps(str(credentials / CA_FILE))
+            )
     return zenoh.open(conf)
 
 
@@ -80,7 +84,11 @@ def test_a_wrong_password_plaintext_or_no_credentials_are_refused(secured):
 
 def test_a_put_outside_the_roles_streams_never_arrives(secured):
     endpoint, creds, _ = secured
-    robot, intruder, hand = raw(endpoint, creds, "robot"), raw(endpoint, creds, "prosthesis"), raw(endpoint, creds, "hand_tracker")
+    robot, intruder, hand = (
+        raw(endpoint, creds, "robot"),
+        raw(endpoint, creds, "prosthesis"),
+        raw(endpoint, creds, "hand_tracker"),
+    )
     try:
         got, _sub = collect(robot, key("hand/intent"))
         time.sleep(0.5)
@@ -103,7 +111,9 @@ def test_1_no_role_can_declare_another_services_liveliness(secured):
     watcher, intruder = raw(endpoint, creds, "supervisor"), raw(endpoint, creds, "prosthesis")
     try:
         seen: list[str] = []
-        watcher.liveliness().declare_subscriber(key("alive/**"), lambda s: seen.append(str(s.key_expr)), history=True)
+        watcher.liveliness().declare_subscriber(
+            key("alive/**"), lambda s: seen.append(str(s.key_expr)), history=True
+        )
         time.sleep(0.3)
         fake = intruder.liveliness().declare_token(key("alive/robot"))  # posing as the robot
         own = intruder.liveliness().declare_token(key("alive/prosthesis"))
@@ -121,10 +131,14 @@ def test_2_rules_name_the_rig_so_no_wildcard_across_rigs_gets_through(secured):
     """(Every rule naming its own rig, so nothing of another rig is allowed at all, is checked on
     the generated rules in test_security_config.py.)"""
     endpoint, creds, _ = secured
-    robot, arm = raw(endpoint, creds, "robot"), raw(endpoint, creds, "arm_tracker")
+    robot, arm, spy = (
+        raw(endpoint, creds, "robot"),
+        raw(endpoint, creds, "arm_tracker"),
+        raw(endpoint, creds, "robot"),
+    )
     try:
         got, _sub = collect(robot, key("arm/joint_target"))
-        every_rig, _sub2 = collect(robot, "myolink/*/arm/joint_target")  # listening to all rigs
+        every_rig, _sub2 = collect(spy, "myolink/*/arm/joint_target")  # listening to all rigs (own session)
         time.sleep(0.5)
         for _ in range(20):
             arm.put("myolink/*/arm/joint_target", b"x")  # every rig at once
@@ -135,13 +149,17 @@ def test_2_rules_name_the_rig_so_no_wildcard_across_rigs_gets_through(secured):
         assert got == [key("arm/joint_target")], got
         assert every_rig == [], every_rig
     finally:
-        robot.close()
-        arm.close()
+        for s in (robot, arm, spy):
+            s.close()
 
 
 def test_3_the_recorder_may_ask_for_clocks_only(secured):
     endpoint, creds, _ = secured
-    robot, recorder, operator = raw(endpoint, creds, "robot"), raw(endpoint, creds, "recorder"), raw(endpoint, creds, "ctl")
+    robot, recorder, operator = (
+        raw(endpoint, creds, "robot"),
+        raw(endpoint, creds, "recorder"),
+        raw(endpoint, creds, "ctl"),
+    )
     try:
         for verb in ("status", "faults", "clock"):
             robot.declare_queryable(key(f"ctl/robot/{verb}"), lambda q: q.reply(q.key_expr, b"{}"))

@@ -8,8 +8,8 @@ const fs = require("fs");
 const path = require("path");
 
 const [url, subprotocol, seconds] = process.argv.slice(2);
-const parserFile = path.join(__dirname, "node_modules/.parseJsonSchema.js");
-const parse = fs.existsSync(parserFile) ? require(parserFile).parseJsonSchema : null;
+require("./foxglove_schemas.js");  // extracts Foxglove's parser into node_modules/.parseJsonSchema.js
+const { parseJsonSchema: parse } = require(path.join(__dirname, "node_modules/.parseJsonSchema.js"));
 const out = { subprotocol, server: null, channels: {}, counts: {}, first_ns: {}, last_ns: {}, last: {}, errors: [] };
 const ws = new WebSocket(url, [subprotocol]);
 const client = new FoxgloveClient({ ws });
@@ -19,7 +19,7 @@ client.on("serverInfo", (info) => { out.server = info.name; out.negotiated = ws.
 client.on("advertise", (channels) => {
   for (const ch of channels) {
     const entry = { name: ch.schemaName, encoding: ch.encoding, schemaEncoding: ch.schemaEncoding };
-    if (ch.schemaEncoding === "jsonschema" && parse) {
+    if (ch.schemaEncoding === "jsonschema") {
       try { parse(JSON.parse(ch.schema), ch.schemaName); entry.parsed = true; }
       catch (e) { entry.parsed = false; entry.error = e.message; }
     }

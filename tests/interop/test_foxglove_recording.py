@@ -42,7 +42,10 @@ def test_the_recorded_3d_scene_is_foxglove_s_and_matches_mujoco(tmp_path):
     seen = read_as_foxglove(path)
     topics = seen["topics"]
     assert {t: v for t, v in topics.items() if not v["parsed"] or v["invalid"]} == {}
-    assert topics["myolink/r/view/tf"]["schema"] == "foxglove.FrameTransforms" and topics["myolink/r/view/tf"]["messages"] == 60
+    assert (
+        topics["myolink/r/view/tf"]["schema"] == "foxglove.FrameTransforms"
+        and topics["myolink/r/view/tf"]["messages"] == 60
+    )
     assert topics["myolink/r/view/scene"]["schema"] == "foxglove.SceneUpdate"
     assert topics["myolink/r/view/log"]["schema"] == "foxglove.Log"
     errors = transform_errors_mm(path, seen["tf"])

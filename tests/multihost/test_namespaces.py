@@ -59,7 +59,9 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
         signal_group(routers[-1], signal.SIGKILL)
         routers[-1].wait(10)
         time.sleep(1.0)  # down for a second, then back on the same endpoint
-        routers.append(subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
+        routers.append(
+            subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        )
 
     procs: dict[str, subprocess.Popen] = {}
     timer = threading.Timer(restart_router_after_s, restart_router) if restart_router_after_s else None
@@ -152,7 +154,11 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
                for h, r in clocks.items()}  # fmt: skip
     established = {f"{h}/{name}": {k.split(".")[1]: v for k, v in svc["gauges"].items() if k.endswith(".established_ms")}
                    for h, r in clocks.items() for name, svc in r["services"].items()}  # fmt: skip
-    future = sum(svc["counters"].get("rejected.future", 0) for r in (*clocks.values(),) for svc in r["services"].values())
+    future = sum(
+        svc["counters"].get("rejected.future", 0)
+        for r in (*clocks.values(),)
+        for svc in r["services"].values()
+    )
     one, own = ns_latency["end_to_end_ms"]["p50"], clocks_latency["end_to_end_ms"]["p50"]
     print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 one clock": one,
           "own clocks": own, "comparisons skipped before an offset": skipped, "rejected as future": future,
