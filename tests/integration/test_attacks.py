@@ -3,10 +3,12 @@ per hole a probe found and per refusal that already held. Loopback only; certifi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -61,6 +63,17 @@ def secured(tmp_path_factory):
     stop(proc)
 
 
+@contextlib.contextmanager
+def sessions(endpoint: str, credentials: Path, *users: str) -> Iterator[list[zenoh.Session]]:
+    """One raw session per user, all closed after."""
+    opened = [raw(endpoint, credentials, u) for u in users]
+    try:
+        yield opened
+    finally:
+        for s in opened:
+            s.close()
+
+
 def key(name: str, rig: str = RIG) -> str:
     return f"myolink/{rig}/{name}"
 
@@ -84,12 +97,7 @@ def test_a_wrong_password_plaintext_or_no_credentials_are_refused(secured):
 
 def test_a_put_outside_the_roles_streams_never_arrives(secured):
     endpoint, creds, _ = secured
-    robot, intruder, hand = (
-        raw(endpoint, creds, "robot"),
-        raw(endpoint, creds, "prosthesis"),
-        raw(endpoint, creds, "hand_tracker"),
-    )
-    try:
+    with sessions(endpoint, creds, "robot", "prosthesis", "hand_tracker") as (robot, intruder, hand):
         got, _sub = collect(robot, key("hand/intent"))
         time.sleep(0.5)
         for _ in range(20):
@@ -100,16 +108,12 @@ def test_a_put_outside_the_roles_streams_never_arrives(secured):
             hand.put(key("hand/intent"), b"x")  # the hand tracker does
         time.sleep(0.5)
         assert len(got) > 0
-    finally:
-        for s in (robot, intruder, hand):
-            s.close()
 
 
 # -- holes ------------------------------------------------------------------------------------------
 def test_1_no_role_can_declare_another_services_liveliness(secured):
     endpoint, creds, _ = secured
-    watcher, intruder = raw(endpoint, creds, "supervisor"), raw(endpoint, creds, "prosthesis")
-    try:
+    with sessions(endpoint, creds, "supervisor", "prosthesis") as (watcher, intruder):
         seen: list[str] = []
         watcher.liveliness().declare_subscriber(
             key("alive/**"), lambda s: seen.append(str(s.key_expr)), history=True
@@ -122,21 +126,13 @@ def test_1_no_role_can_declare_another_services_liveliness(secured):
         assert key("alive/robot") not in seen
         fake.undeclare()
         own.undeclare()
-    finally:
-        watcher.close()
-        intruder.close()
 
 
 def test_2_rules_name_the_rig_so_no_wildcard_across_rigs_gets_through(secured):
     """(Every rule naming its own rig, so nothing of another rig is allowed at all, is checked on
     the generated rules in test_security_config.py.)"""
     endpoint, creds, _ = secured
-    robot, arm, spy = (
-        raw(endpoint, creds, "robot"),
-        raw(endpoint, creds, "arm_tracker"),
-        raw(endpoint, creds, "robot"),
-    )
-    try:
+    with sessions(endpoint, creds, "robot", "arm_tracker", "robot") as (robot, arm, spy):
         got, _sub = collect(robot, key("arm/joint_target"))
         every_rig, _sub2 = collect(spy, "myolink/*/arm/joint_target")  # listening to all rigs (own session)
         time.sleep(0.5)
@@ -148,19 +144,11 @@ def test_2_rules_name_the_rig_so_no_wildcard_across_rigs_gets_through(secured):
         time.sleep(0.5)
         assert got == [key("arm/joint_target")], got
         assert every_rig == [], every_rig
-    finally:
-        for s in (robot, arm, spy):
-            s.close()
 
 
 def test_3_the_recorder_may_ask_for_clocks_only(secured):
     endpoint, creds, _ = secured
-    robot, recorder, operator = (
-        raw(endpoint, creds, "robot"),
-        raw(endpoint, creds, "recorder"),
-        raw(endpoint, creds, "ctl"),
-    )
-    try:
+    with sessions(endpoint, creds, "robot", "recorder", "ctl") as (robot, recorder, operator):
         for verb in ("status", "faults", "clock"):
             robot.declare_queryable(key(f"ctl/robot/{verb}"), lambda q: q.reply(q.key_expr, b"{}"))
         time.sleep(0.5)
@@ -171,6 +159,3 @@ def test_3_the_recorder_may_ask_for_clocks_only(secured):
         assert answers(recorder, "clock") == 1
         assert answers(recorder, "status") == 0 and answers(recorder, "faults") == 0
         assert answers(operator, "faults") == 1  # the experimenter still may
-    finally:
-        for s in (robot, recorder, operator):
-            s.close()
