@@ -295,7 +295,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     from common.router import router_config, run_router
 
     conf = router_config(
-        args.config, args.listen, args.credentials, mtls=args.mtls, acl=not args.no_acl, rig=args.rig
+        args.config, args.listen, args.credentials, mtls=not args.no_mtls, acl=not args.no_acl, rig=args.rig
     )
     if args.duration:
         stop_after(args.duration)
@@ -481,7 +481,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", "-c", help="zenoh json5 file, e.g. deploy/zenoh/router.json5")
     p.add_argument("--listen", "-l", action="append", default=[], help="endpoint, e.g. tls/0.0.0.0:7447")
     p.add_argument("--credentials", help="folder from `myolink security init` (TLS keys, user dictionary)")
-    p.add_argument("--mtls", action="store_true", help="require client certificates too")
+    p.add_argument(
+        "--no-mtls", action="store_true", help="do not require client certificates (passwords only)"
+    )
     p.add_argument("--no-acl", action="store_true", help="authenticate but do not restrict (debugging only)")
     p.add_argument(
         "--rig", help="the rig the access rules are for (default: the config file's rules, rig 'default')"

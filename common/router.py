@@ -23,7 +23,7 @@ from common.security import DEFAULT_RIG, acl_config, router_settings
 log = logging.getLogger("myolink.router")
 
 
-def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = False,
+def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = True,
                   acl: bool = True, rig: str | None = None) -> zenoh.Config:  # fmt: skip
     """`rig`: the rules are made for this rig from the tables now (default: the file's own, or
     the default rig's)."""

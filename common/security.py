@@ -128,6 +128,11 @@ def password_file(credentials: Path, user: str) -> Path:
     return credentials / "users" / f"{user}.password"
 
 
+def client_cert_files(credentials: Path, user: str) -> tuple[Path, Path]:
+    """A user's TLS client certificate and key (mTLS: the router accepts no connection without one)."""
+    return credentials / "users" / f"{user}.pem", credentials / "users" / f"{user}.key"
+
+
 def _openssl(*args: str) -> None:
     try:
         subprocess.run(["openssl", *args], check=True, capture_output=True)
@@ -138,7 +143,8 @@ def _openssl(*args: str) -> None:
 
 
 def init_credentials(out: Path, names: list[str], users: list[str] | None = None, days: int = 365) -> dict:
-    """A private CA, the router's certificate for `names` (DNS names or IPs), one password per user."""
+    """A private CA, the router's certificate for `names` (DNS names or IPs), and per user a
+    password and a client certificate (CN = the user) for mutual TLS."""
     out.mkdir(parents=True, exist_ok=True)
     ca_key, ca = out / "ca.key", out / CA_FILE
     _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca),
@@ -154,6 +160,10 @@ def init_credentials(out: Path, names: list[str], users: list[str] | None = None
     _openssl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial",
              "-out", str(out / ROUTER_CERT), "-days", str(days), "-extfile", str(ext))  # fmt: skip
     csr.unlink()
+    client_ext = out / "client.ext"  # a v3 certificate: rustls refuses v1 ones
+    client_ext.write_text(
+        "basicConstraints=CA:FALSE\nkeyUsage=digitalSignature\nextendedKeyUsage=clientAuth\n"
+    )
     lines = []
     for user in users or list(ROLES):
         pw = secrets.token_urlsafe(18)
@@ -162,6 +172,14 @@ def init_credentials(out: Path, names: list[str], users: list[str] | None = None
         p.write_text(pw + "\n")
         p.chmod(0o600)
         lines.append(f"{user}:{pw}")
+        cert, key = client_cert_files(out, user)
+        csr = cert.with_suffix(".csr")
+        _openssl("req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes", "-keyout", str(key),
+                 "-out", str(csr), "-subj", f"/CN={user}")  # fmt: skip
+        _openssl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial",
+                 "-out", str(cert), "-days", str(days), "-extfile", str(client_ext))  # fmt: skip
+        csr.unlink()
+        key.chmod(0o600)
     (out / USERS_FILE).write_text("\n".join(lines) + "\n")
     for secret in (ca_key, out / ROUTER_KEY, out / USERS_FILE):
         secret.chmod(0o600)
@@ -177,11 +195,17 @@ def client_settings(credentials: Path, user: str) -> dict[str, object]:
                               "transport/auth/usrpwd/password": pw.read_text().strip()}  # fmt: skip
     if (credentials / CA_FILE).exists():
         out["transport/link/tls/root_ca_certificate"] = str(credentials / CA_FILE)
+    cert, key = client_cert_files(credentials, user)
+    if cert.exists() and key.exists():  # mutual TLS: this host proves itself before any password
+        out["transport/link/tls/connect_certificate"] = str(cert)
+        out["transport/link/tls/connect_private_key"] = str(key)
+        out["transport/link/tls/enable_mtls"] = True
     return out
 
 
-def router_settings(credentials: Path, mtls: bool = False) -> dict[str, object]:
-    """zenoh config paths → values for the router: TLS endpoint keys, the user dictionary, the ACL."""
+def router_settings(credentials: Path, mtls: bool = True) -> dict[str, object]:
+    """zenoh config paths → values for the router: TLS endpoint keys, the user dictionary, and
+    mutual TLS (on unless asked: a client then needs a certificate of our CA and a password)."""
     for f in (CA_FILE, ROUTER_CERT, ROUTER_KEY, USERS_FILE):
         if not (credentials / f).exists():
             raise UserError(f"{credentials / f} is missing (myolink security init makes it)")

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from common.security import CA_FILE, init_credentials, password_file
+from common.security import CA_FILE, client_cert_files, init_credentials, password_file
 from common.supervisor import free_loopback_port
 from tests.procs import REPO, stop
 
@@ -22,9 +22,10 @@ pytestmark = pytest.mark.integration
 RIG = "sec"
 
 
-def raw(
-    endpoint: str, credentials: Path | None, user: str, password: str | None = None, tls: bool = True
-) -> zenoh.Session:
+def raw(endpoint: str, credentials: Path | None, user: str, password: str | None = None, tls: bool = True,
+        cert: bool = True) -> zenoh.Session:  # fmt: skip
+    """zenoh's own client session: password (and TLS with the CA, and the user's client certificate
+    for mutual TLS) as given."""
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
@@ -37,6 +38,11 @@ def raw(
             conf.insert_json5(
                 "transport/link/tls/root_ca_certificate", json.dumps(str(credentials / CA_FILE))
             )
+        if tls and cert:
+            crt, key = client_cert_files(credentials, user)
+            conf.insert_json5("transport/link/tls/connect_certificate", json.dumps(str(crt)))
+            conf.insert_json5("transport/link/tls/connect_private_key", json.dumps(str(key)))
+            conf.insert_json5("transport/link/tls/enable_mtls", "true")
     return zenoh.open(conf)
 
 
@@ -108,6 +114,13 @@ def test_a_put_outside_the_roles_streams_never_arrives(secured):
             hand.put(key("hand/intent"), b"x")  # the hand tracker does
         time.sleep(0.5)
         assert len(got) > 0
+
+
+def test_7_without_a_client_certificate_the_right_password_is_not_enough(secured):
+    endpoint, creds, _ = secured
+    with pytest.raises(zenoh.ZError):
+        raw(endpoint, creds, "robot", cert=False).close()
+    raw(endpoint, creds, "robot").close()  # with its certificate it gets in
 
 
 # -- holes ------------------------------------------------------------------------------------------
