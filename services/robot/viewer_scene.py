@@ -40,6 +40,9 @@ def shapes(model: mujoco.MjModel) -> list[Shape]:
 
 
 def body_poses(model: mujoco.MjModel, data: mujoco.MjData, names: list[str]) -> list[BodyPose]:
-    """Every body but the world, in the world frame (MuJoCo's quaternions are w, x, y, z)."""
+    """Every body but the world, in the world frame (MuJoCo's quaternions are w, x, y, z), for the
+    joint angles as they are now: mj_step leaves `xpos` one step behind `qpos` (up to 3 mm at
+    the arm's speeds), so the kinematics are brought up to date first."""
+    mujoco.mj_kinematics(model, data)
     pos, quat = np.asarray(data.xpos), np.asarray(data.xquat)
     return [BodyPose(names[i], *pos[i].tolist(), *quat[i].tolist()) for i in range(1, model.nbody)]
