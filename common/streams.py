@@ -93,7 +93,6 @@ PROBE = Stream("test/*", Probe, "loadgen", doc="synthetic load and transport pro
 
 TABLE: tuple[Stream, ...] = (EMG, IMU, TRUTH_ARM, TRUTH_HAND, CUE, JOINT_TARGET, HAND_INTENT,
                              ROBOT_STATE, ROBOT_SCENE, PROSTHESIS_STATE, CLOCK_OFFSETS, HEALTH, LOG, PROBE)  # fmt: skip
-RECORDER = "recorder"  # reads every stream (and is given that right once, as `myolink/**`)
 
 
 def lookup(name: str) -> Stream:
