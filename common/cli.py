@@ -312,6 +312,19 @@ def cmd_security_init(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_security_bundle(args: argparse.Namespace) -> int:
+    from common.security import bundle
+
+    users = args.users.split(",") if args.users else None
+    print(
+        json.dumps(
+            {"dir": args.out, "files": bundle(Path(args.credentials), Path(args.out), users, args.router)},
+            indent=2,
+        )
+    )
+    return 0
+
+
 def cmd_security_acl(args: argparse.Namespace) -> int:
     from common.security import router_json5
 
@@ -501,6 +514,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--users", help="comma-separated users (default: every role in common/security.py)")
     p.add_argument("--days", type=int, default=365)
     p.set_defaults(func=cmd_security_init)
+    p = sec.add_parser(
+        "bundle", help="copy one host's share of the credentials (its users', or the router's) to a folder"
+    )
+    p.add_argument("--credentials", required=True, help="the folder `security init` made")
+    p.add_argument(
+        "--out", required=True, help="the host's folder (e.g. copied to its /etc/myolink/credentials)"
+    )
+    p.add_argument("--users", help="the services of that host, comma-separated")
+    p.add_argument("--router", action="store_true", help="the router host's share instead")
+    p.set_defaults(func=cmd_security_bundle)
     p = sec.add_parser(
         "acl", help="print (or --write) deploy/zenoh/router.json5 from the stream and role tables"
     )

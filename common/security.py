@@ -186,6 +186,36 @@ def init_credentials(out: Path, names: list[str], users: list[str] | None = None
     return {"dir": str(out), "router_names": names, "users": users or list(ROLES)}
 
 
+def bundle(credentials: Path, out: Path, users: list[str] | None = None, router: bool = False) -> list[str]:
+    """Copy what one host needs, and nothing else, out of the folder `init_credentials` made: a
+    services host gets `ca.pem` and its own users' password, certificate and key; the router
+    host (`router=True`) gets `ca.pem`, its certificate and key and the password dictionary. The
+    CA's key never leaves the folder it was made in. Returns the files written."""
+    import shutil
+
+    if router:
+        names = [CA_FILE, ROUTER_CERT, ROUTER_KEY, USERS_FILE]
+    elif users:
+        names = [CA_FILE]
+        for user in users:
+            if not password_file(credentials, user).exists():
+                raise UserError(f"no credentials for user {user!r} in {credentials}")
+            names += [
+                str(f.relative_to(credentials))
+                for f in (password_file(credentials, user), *client_cert_files(credentials, user))
+            ]
+    else:
+        raise UserError("say whose bundle: --users a,b (a services host) or --router")
+    out.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        src, dst = credentials / name, out / name
+        if not src.exists():
+            raise UserError(f"{src} is missing (myolink security init makes it)")
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dst)
+    return names
+
+
 def client_settings(credentials: Path, user: str) -> dict[str, object]:
     """zenoh config paths → values for a service that authenticates as `user` (TLS if a CA is there)."""
     pw = password_file(credentials, user)

@@ -172,3 +172,23 @@ def test_3_the_recorder_may_ask_for_clocks_only(secured):
         assert answers(recorder, "clock") == 1
         assert answers(recorder, "status") == 0 and answers(recorder, "faults") == 0
         assert answers(operator, "faults") == 1  # the experimenter still may
+
+
+def test_5_a_hosts_bundle_holds_only_its_own_secrets_and_is_enough(secured, tmp_path):
+    from common.security import bundle
+
+    endpoint, creds, _ = secured
+    host = tmp_path / "robot-host"
+    bundle(creds, host, ["robot", "prosthesis"])
+    files = sorted(str(f.relative_to(host)) for f in host.rglob("*") if f.is_file())
+    assert "ca.key" not in files and "users.txt" not in files and "router.key" not in files
+    assert not any(f.startswith("users/arm_tracker") or f.startswith("users/ctl") for f in files), files
+    raw(endpoint, host, "robot").close()  # the bundle alone gets the robot in
+    router_share = tmp_path / "router-host"
+    bundle(creds, router_share, router=True)
+    assert sorted(f.name for f in router_share.iterdir()) == [
+        "ca.pem",
+        "router.key",
+        "router.pem",
+        "users.txt",
+    ]
