@@ -32,7 +32,7 @@ class Role:
     asks: tuple[str, ...] = ()  # control endpoints below ctl/ it may query: "*/clock", "**"
     answers_ctl: bool = True  # serves ctl/<own name>/**
     system: bool = True  # health, log and liveliness token of its own
-    reads_everything: bool = False  # the recorder: one `myolink/<rig>/**` subscription
+    reads_everything: bool = False  # the recorder: every stream of the table, each declared by its name
     watches_alive: bool = False  # may see every service's liveliness token (supervisor, recorder)
 
 
@@ -54,7 +54,9 @@ def publishes(user: str) -> list[str]:
 
 
 def subscribes(user: str, role: Role) -> list[str]:
-    return ["**"] if role.reads_everything else [s.name for s in streams.read_by(user)]
+    return (
+        [s.name for s in streams.TABLE] if role.reads_everything else [s.name for s in streams.read_by(user)]
+    )
 
 
 def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
@@ -69,10 +71,12 @@ def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
 
     publish, subscribe = publishes(user), subscribes(user, role)
     rule("publish", ["ingress"], ["put"], publish)
-    if publish or role.system:
-        # a client publisher sends only where it knows of a subscriber, so it must see the
-        # declarations, the recorder's `myolink/**` included (a rule never matches a wider key)
-        rule("see_subscribers", ["egress"], ["declare_subscriber"], ["**"])
+    own_families = [s.name for s in streams.TABLE if s.writer == streams.EACH_SERVICE] if role.system else []
+    # a client publisher sends only where it knows of a subscriber, so it sees the declarations
+    # on what it publishes, and only those: nobody learns who listens to what elsewhere. (The
+    # recorder and the supervisor declare per stream, by the table's names: a declaration
+    # wider than a rule's key would match none.)
+    rule("see_subscribers", ["egress"], ["declare_subscriber"], [*publish, *own_families])
     rule("subscribe", ["ingress"], ["declare_subscriber"], subscribe)
     rule("receive", ["egress"], ["put"], subscribe)
     if role.system:

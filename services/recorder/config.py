@@ -5,7 +5,7 @@ from common.service import ServiceConfig
 
 class RecorderConfig(ServiceConfig):
     rate_hz: float = 50.0  # how often the queue is written out
-    key_expr: str = ""  # what to record; "": this rig's streams, myolink/<rig>/**
+    key_expr: str = ""  # what to record; "": every stream of the table on this rig
     out: str = "runs/recording-{time}.mcap"  # {time} = start time, {rig} = the rig
     flush_interval_s: float = 0.5  # a SIGKILLed recorder loses at most about this much
     clock_period_s: float = 2.0  # record every live service's clock offset this often (0: never)

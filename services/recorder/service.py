@@ -28,14 +28,24 @@ class RecorderService(Service[RecorderConfig]):
 
     def start(self) -> None:
         # its own rig's keys, not myolink/**: on a secured router the recorder may read only those
-        self.key_expr = self.config.key_expr or keys.key(self.bus.rig, "**")
+        # every stream of the table, each by its own name (on a secured router a declaration
+        # wider than the rules' keys, such as myolink/**, matches none), or what the config says
+        names = [s.name for s in streams.TABLE]
+        self.key_exprs = (
+            [self.config.key_expr] if self.config.key_expr else [keys.key(self.bus.rig, n) for n in names]
+        )
         path = self.config.out.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.bus.rig)
         self.writer = McapWriter(
             path, flush_interval_s=self.config.flush_interval_s, info={"rig": self.bus.rig}
         )
-        self.log.info("recording %s into %s", self.key_expr, path)
+        self.log.info(
+            "recording %s into %s",
+            self.config.key_expr or f"{len(names)} streams of rig {self.bus.rig}",
+            path,
+        )
         self._queue: collections.deque[tuple[str, bytes, int]] = collections.deque()
-        self.bus.subscribe_raw(self.key_expr, self._on_sample)
+        for key_expr in self.key_exprs:
+            self.bus.subscribe_raw(key_expr, self._on_sample)
         self._alive: set[str] = set()
         self._stop_clock = threading.Event()
         if self.config.clock_period_s > 0:

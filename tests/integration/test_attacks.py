@@ -192,3 +192,14 @@ def test_5_a_hosts_bundle_holds_only_its_own_secrets_and_is_enough(secured, tmp_
         "router.pem",
         "users.txt",
     ]
+
+
+def test_4_a_role_sees_no_subscriptions_but_those_to_what_it_publishes(secured):
+    endpoint, creds, _ = secured
+    with sessions(endpoint, creds, "robot", "prosthesis", "arm_tracker") as (robot, intruder, arm):
+        robot.declare_subscriber(key("arm/joint_target"), lambda s: None)
+        spying = intruder.declare_publisher(key("arm/joint_target"))  # who listens for joint targets?
+        owner = arm.declare_publisher(key("arm/joint_target"))
+        time.sleep(1.0)
+        assert owner.matching_status.matching, "the arm tracker still knows the robot listens"
+        assert not spying.matching_status.matching
