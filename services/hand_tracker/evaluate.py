@@ -17,30 +17,10 @@ from common.dataset import Recording, list_recordings, load_recording
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of
 from services.hand_tracker.force import make_estimator
+from services.hand_tracker.metrics import prmse, r2_score, summarise
 from services.hand_tracker.voting import MajorityVote
 
 FORCE_MODELS = ("linear", "quadratic", "log", "log_compensated", "ridge_mav")
-
-
-def r2_score(y: np.ndarray, p: np.ndarray) -> float:
-    ss = np.sum((y - y.mean()) ** 2)
-    return float(1 - np.sum((y - p) ** 2) / ss) if ss > 0 else float("nan")
-
-
-def prmse(y: np.ndarray, p: np.ndarray) -> float:
-    span = float(np.max(y) - np.min(y))
-    return float(100 * np.sqrt(np.mean((y - p) ** 2)) / span) if span > 0 else float("nan")
-
-
-def summarise(r2s: list[float], prmses: list[float]) -> dict:
-    a = np.array(r2s)
-    return {
-        "r2_mean": float(np.nanmean(a)),
-        "r2_median": float(np.nanmedian(a)),
-        "r2_std": float(np.nanstd(a)),
-        "prmse_mean": float(np.nanmean(prmses)),
-        "n": len(r2s),
-    }
 
 
 def force_split_fit(rec: Recording, name: str, train_fraction: float = 0.6):

@@ -17,6 +17,7 @@ import numpy as np
 
 from common.dataset import Recording
 from services.hand_tracker.features import features_of
+from services.hand_tracker.metrics import prmse, r2_score, summarise
 
 KERNEL, DILATIONS, WIDTH = 3, (1, 2, 4, 8), 16
 FEATURE_RATE_HZ = 100.0
@@ -196,8 +197,6 @@ def load_tcn(path: str | Path) -> tuple[dict[str, np.ndarray], int]:
 
 
 def leave_one_group_out(recs: list[Recording], epochs: int = 30) -> dict:
-    from services.hand_tracker.evaluate import prmse, r2_score, summarise
-
     by_group: dict[str, list[Recording]] = defaultdict(list)
     for r in recs:
         by_group[r.group or r.name].append(r)
