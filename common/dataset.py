@@ -20,6 +20,9 @@ class DatasetError(UserError, ValueError):
     pass
 
 
+KNOWN_KEYS = {"emg", "fs", "force", "label", "group", "units", "force_units"}
+
+
 @dataclass
 class Recording:
     name: str
@@ -31,7 +34,7 @@ class Recording:
     group: str = ""
     units: str = ""
     force_units: str = ""
-    extra: dict[str, str] = field(default_factory=dict)
+    extra: dict[str, str] = field(default_factory=dict)  # other scalar entries (e.g. `rep`, `set`), as text
 
     @property
     def n_channels(self) -> int:
@@ -74,6 +77,7 @@ def load_recording(
                 group=_scalar(z, "group"),
                 units=_scalar(z, "units"),
                 force_units=_scalar(z, "force_units"),
+                extra={k: _scalar(z, k) for k in sorted(files - KNOWN_KEYS) if z[k].shape == ()},
             )
     except FileNotFoundError:
         raise DatasetError(f"{name}: no such file ({p})") from None

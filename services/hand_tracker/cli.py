@@ -127,7 +127,7 @@ def eval_gesture(args: argparse.Namespace) -> dict:
         return {k: r[k] for k in ("accuracy", "accuracy_note", "decision_delay_ms")}
     from services.hand_tracker.evaluate import evaluate_gesture
 
-    return evaluate_gesture(args.data, window_s=args.window_ms / 1e3)
+    return evaluate_gesture(args.data, window_s=args.window_ms / 1e3, train_fraction=args.train_fraction)
 
 
 def write(result: dict, args: argparse.Namespace) -> None:
@@ -195,6 +195,11 @@ def add_eval_commands(ev) -> None:
     p.add_argument("--data")
     p.add_argument("--synthetic", action="store_true")
     p.add_argument("--window-ms", type=float, default=50.0)
+    p.add_argument(
+        "--train-fraction",
+        type=float,
+        help="files without _train_/_test_ in their names: the first F of each (group, label)'s `rep`s train",
+    )
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (_need_data(a), write(eval_gesture(a), a), 0)[2])

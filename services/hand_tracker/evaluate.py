@@ -8,12 +8,14 @@ decision delay (trial onset → first correct decision that stays for `stable` d
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from common.dataset import Recording, list_recordings, load_recording
+from common.errors import UserError
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of
 from services.hand_tracker.force import make_estimator
@@ -81,15 +83,63 @@ def gesture_windows(rec: Recording, window_s: float, hop_s: float) -> tuple[np.n
     return np.log(mav[idx] + 1e-6), idx
 
 
-def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 0.01,
-                     hidden_per_class: int = 10, vote: int = 5, stable: int = 5, seed: int = 0) -> dict:  # fmt: skip
-    recs = [load_recording(p) for p in list_recordings(folder)]
+def gesture_splits(recs: list[Recording], train_fraction: float | None = None) -> dict[str, dict[str, list[Recording]]]:  # fmt: skip
+    """Train and test trials per group (subject).
+
+    A file named `*_train_*` / `*_test_*` goes where its name says. Otherwise, with
+    `train_fraction` F and a `rep` entry in the file, the first F of each (group, label)'s
+    repetitions train and the rest test (at least one of each where there are two or more), so
+    the test repetitions always come later in the session than the training ones. Anything that
+    leaves a group without training or test trials is an error, never a NaN accuracy.
+    """
+    if train_fraction is not None and not 0.0 < train_fraction < 1.0:
+        raise UserError(f"--train-fraction must be between 0 and 1 (exclusive), got {train_fraction}")
+    labelled = [r for r in recs if r.label is not None]
+    if not labelled:
+        raise UserError("no labelled gesture trials (files with a `label` entry) in this folder")
     groups: dict[str, dict[str, list[Recording]]] = defaultdict(lambda: {"train": [], "test": []})
-    for r in recs:
+    by_rep: dict[tuple[str, str], list[Recording]] = defaultdict(list)
+    unsplit = 0
+    for r in labelled:
         split = "train" if "_train_" in r.name else "test" if "_test_" in r.name else None
-        if split is None or r.label is None:
-            continue
-        groups[r.group or "all"][split].append(r)
+        if split is not None:
+            groups[r.group or "all"][split].append(r)
+        elif train_fraction is not None and "rep" in r.extra:
+            by_rep[(r.group or "all", r.label)].append(r)
+        else:
+            unsplit += 1
+    if unsplit:
+        how = "give --train-fraction F" if train_fraction is None else "store a `rep` entry in each file"
+        raise UserError(
+            f"{unsplit} trial(s) have neither _train_/_test_ in the file name nor a usable `rep`: {how}"
+        )
+    for (group, _label), trials in sorted(by_rep.items()):
+        reps = sorted({_rep_number(r) for r in trials})
+        n_train = min(max(1, math.floor(train_fraction * len(reps) + 0.5)), max(1, len(reps) - 1))
+        for r in trials:
+            groups[group]["train" if _rep_number(r) in reps[:n_train] else "test"].append(r)
+    for group, sets in sorted(groups.items()):
+        for split, other in (("train", "test"), ("test", "train")):
+            if not sets[split]:
+                raise UserError(
+                    f"group {group!r} has {len(sets[other])} {other} trial(s) and no {split} trial: "
+                    "check the file names or --train-fraction"
+                )
+    return dict(groups)
+
+
+def _rep_number(r: Recording) -> float:
+    try:
+        return float(r.extra["rep"])
+    except ValueError:
+        raise UserError(f"{r.name}: `rep` must be a number, got {r.extra['rep']!r}") from None
+
+
+def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 0.01,
+                     hidden_per_class: int = 10, vote: int = 5, stable: int = 5, seed: int = 0,
+                     train_fraction: float | None = None) -> dict:  # fmt: skip
+    recs = [load_recording(p) for p in list_recordings(folder)]
+    groups = gesture_splits(recs, train_fraction)
     per_group = {}
     all_true, all_pred, delays = [], [], []
     for group, sets in sorted(groups.items()):
@@ -115,6 +165,9 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
     d = np.array([x for x in delays if x is not None])
     return {
         "data": str(folder),
+        "split": "file names"
+        if train_fraction is None
+        else f"file names, else first {train_fraction:g} of reps",
         "window_ms": window_s * 1e3,
         "hop_ms": hop_s * 1e3,
         "classes": classes,
