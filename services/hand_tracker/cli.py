@@ -107,7 +107,9 @@ def eval_force(args: argparse.Namespace) -> dict:
     from services.hand_tracker.evaluate import evaluate_force, plot_force
 
     random.seed(0)
-    result, sample = evaluate_force(args.data, with_tcn=not args.no_tcn, tcn_epochs=args.tcn_epochs)
+    result, sample = evaluate_force(
+        args.data, with_tcn=not args.no_tcn, tcn_epochs=args.tcn_epochs, protocol=args.protocol
+    )
     out = Path(args.out)
     result["plot"] = str(plot_force(sample, out.with_suffix(".png")))
     if not args.no_tcn:
@@ -141,6 +143,10 @@ def _brief(result: dict) -> str:
     if "models" in result:
         lines = [f"{n:<16} r² mean {m['r2_mean']:.3f}  median {m['r2_median']:.3f}  %RMSE {m['prmse_mean']:.1f}"
                  for n, m in result["models"].items()]  # fmt: skip
+        c = result.get("compensation_vs_log")
+        if c:
+            lines.append(f"log_compensated vs log: improves {len(c['improves'])}, hurts {len(c['hurts'])}, "
+                         f"same {len(c['same'])} recordings (Δr² mean {c['delta_r2_mean']:+.3f})")  # fmt: skip
         return "\n".join([*lines, f"best: {result['best']}   plot: {result.get('plot')}"])
     return json.dumps(result, indent=2)
 
@@ -186,8 +192,14 @@ def add_eval_commands(ev) -> None:
     p.add_argument(
         "--synthetic", action="store_true", help="the synthetic operator: fatigue hold, steady error"
     )
+    p.add_argument(
+        "--protocol",
+        choices=["within", "logo"],
+        default="within",
+        help="within: each recording's first 60 %% trains, last 40 %% tests; logo: leave one group out",
+    )
     p.add_argument("--no-tcn", action="store_true")
-    p.add_argument("--tcn-epochs", type=int, default=30)
+    p.add_argument("--tcn-epochs", type=int, help="TCN training epochs (default: the model's own)")
     p.add_argument("--out", default="runs/eval/force.json")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (_need_data(a), write(eval_force(a), a), 0)[2])

@@ -25,38 +25,137 @@ from services.hand_tracker.voting import MajorityVote
 FORCE_MODELS = ("linear", "quadratic", "log", "log_compensated", "ridge_mav")
 
 
-def force_split_fit(rec: Recording, name: str, train_fraction: float = 0.6):
+def force_inputs(rec: Recording, name: str) -> np.ndarray:
+    """The estimator's input: per-channel MAV for the ridge, the L2-norm envelope otherwise."""
     feats = features_of(rec.emg.astype(np.float64), rec.fs)
-    X = feats.mav_force if name == "ridge_mav" else feats.envelope
-    k = int(train_fraction * len(X))
-    model = make_estimator(name, rec.fs).fit(X[:k], rec.force[:k])
+    return feats.mav_force if name == "ridge_mav" else feats.envelope
+
+
+def normalised_force(force: np.ndarray) -> np.ndarray:
+    """0 at the recording's rest level (5th percentile, so an untared offset cancels), 1 at its
+    peak: the only force scale two people or two rigs share (fraction of the strongest grip)."""
+    rest, peak = float(np.percentile(force, 5)), float(np.max(force))
+    return (force - rest) / (peak - rest if peak > rest else 1.0)
+
+
+def calibration_scale(x: np.ndarray, k: int) -> np.ndarray:
+    """Per-person input scale from the first k samples only (causal: a live session knows it
+    after its calibration part): the 95th percentile of each channel's envelope/MAV."""
+    return np.maximum(np.percentile(x[:k], 95, axis=0), 1e-12)
+
+
+def fit_predict(name: str, train: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray, k: int,
+                fs: float) -> np.ndarray:  # fmt: skip
+    """Fit one estimator on the training traces, run it causally over the test recording's
+    first k samples (so a stateful model enters the test warm), return its output after k."""
+    model = make_estimator(name, fs).fit(
+        np.concatenate([t[0] for t in train]), np.concatenate([t[1] for t in train])
+    )
     model.reset()
-    model.estimate(X[:k])  # run through the training part so a stateful model enters the test warm
-    return model.estimate(X[k:]), rec.force[k:]
+    model.estimate(x[:k])
+    return model.estimate(x[k:])
 
 
-def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int = 30) -> tuple[dict, dict]:
+def force_split_fit(rec: Recording, name: str, train_fraction: float = 0.6):
+    """Within-recording: fit on the first part, predict the rest; (prediction, measured)."""
+    x = force_inputs(rec, name)
+    k = int(train_fraction * len(x))
+    return fit_predict(name, [(x[:k], rec.force[:k])], x, k, rec.fs), rec.force[k:]
+
+
+PROTOCOLS = ("within", "logo")
+
+
+def force_folds(recs: list[Recording], name: str, protocol: str, train_fraction: float = 0.6,
+                tcn_epochs: int | None = None):  # fmt: skip
+    """(recording, prediction, measured) over each recording's last 1 − train_fraction.
+
+    within: fit on the same recording's first part, in its own units. logo (leave one group
+    out): fit on every other group's recordings and test on this one, with force normalised
+    per recording (normalised_force) and inputs scaled by calibration_scale from the first part
+    of each recording, EMG only — the held-out person's force is never seen. The test samples
+    are the same in both protocols, so the figures compare.
+    """
+    if protocol not in PROTOCOLS:
+        raise UserError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    ks = [int(train_fraction * len(r.force)) for r in recs]
+    if name == "tcn":
+        from services.hand_tracker import tcn
+
+        yield from tcn.folds(recs, ks, protocol, epochs=tcn_epochs)
+        return
+    xs = [force_inputs(r, name) for r in recs]
+    if protocol == "within":
+        for r, x, k in zip(recs, xs, ks, strict=True):
+            yield r, fit_predict(name, [(x[:k], r.force[:k])], x, k, r.fs), r.force[k:]
+        return
+    groups = sorted({r.group or r.name for r in recs})
+    if len(groups) < 2:
+        raise UserError(f"leave-one-group-out needs recordings of two or more groups, found {len(groups)}")
+    zs = [x / calibration_scale(x, k) for x, k in zip(xs, ks, strict=True)]
+    ys = [normalised_force(r.force) for r in recs]
+    for i, r in enumerate(recs):
+        g = r.group or r.name
+        train = [(zs[j], ys[j]) for j, q in enumerate(recs) if (q.group or q.name) != g]
+        yield r, fit_predict(name, train, zs[i], ks[i], r.fs), ys[i][ks[i] :]
+
+
+def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | None = None,
+                   protocol: str = "within") -> tuple[dict, dict]:  # fmt: skip
     from tqdm import tqdm
 
     recs = [load_recording(p) for p in list_recordings(folder)]
     recs = [r for r in recs if r.force is not None]
-    scores: dict[str, tuple[list, list]] = {m: ([], []) for m in FORCE_MODELS}
+    if not recs:
+        raise UserError(f"{folder}: no recordings with a `force` array")
+    names = [*FORCE_MODELS, *(("tcn",) if with_tcn else ())]
+    models: dict[str, dict] = {}
+    per_recording: dict[str, dict[str, float]] = defaultdict(dict)
     sample: dict = {}
-    for rec in tqdm(recs, desc="force models", unit="rec", leave=False):
-        for name in FORCE_MODELS:
-            p, y = force_split_fit(rec, name)
-            scores[name][0].append(r2_score(y, p))
-            scores[name][1].append(prmse(y, p))
+    for name in tqdm(names, desc=f"force models ({protocol})", unit="model", leave=False):
+        r2s, prmses = [], []
+        for rec, p, y in force_folds(recs, name, protocol, tcn_epochs=tcn_epochs):
+            r2s.append(r2_score(y, p))
+            prmses.append(prmse(y, p))
+            per_recording[rec.name][name] = r2s[-1]
             if rec is recs[0]:
                 sample[name] = p
                 sample["measured"], sample["fs"], sample["name"] = y, rec.fs, rec.name
-    models = {n: summarise(*scores[n]) for n in FORCE_MODELS}
-    if with_tcn:
-        from services.hand_tracker.tcn import leave_one_group_out
-
-        models["tcn"] = leave_one_group_out(recs, epochs=tcn_epochs)
+        models[name] = summarise(r2s, prmses)
     best = max(models, key=lambda m: models[m]["r2_mean"])
-    return {"data": str(folder), "recordings": len(recs), "models": models, "best": best}, sample
+    return {
+        "data": str(folder),
+        "protocol": protocol,
+        "protocol_note": PROTOCOL_NOTES[protocol],
+        "recordings": len(recs),
+        "models": models,
+        "best": best,
+        "compensation_vs_log": compensation_vs_log(per_recording),
+        "per_recording_r2": dict(per_recording),
+    }, sample
+
+
+PROTOCOL_NOTES = {
+    "within": "per recording: fit on the first 60 %, r² / %RMSE on the last 40 %, the recording's units",
+    "logo": "leave one group out: fit on the other groups; force normalised per recording (rest 0, peak 1); "
+    "inputs scaled from the first 60 % of each recording's EMG; scored on its last 40 %",
+}
+
+
+def compensation_vs_log(per_recording: dict[str, dict[str, float]], tol: float = 0.005) -> dict:
+    """On how many recordings the steady-state compensation raises / lowers r² over the plain log."""
+    d = {
+        n: m["log_compensated"] - m["log"]
+        for n, m in per_recording.items()
+        if "log" in m and "log_compensated" in m
+    }
+    return {
+        "improves": sorted(n for n, v in d.items() if v > tol),
+        "hurts": sorted(n for n, v in d.items() if v < -tol),
+        "same": sorted(n for n, v in d.items() if abs(v) <= tol),
+        "delta_r2_mean": float(np.mean(list(d.values()))) if d else float("nan"),
+        "tolerance": tol,
+    }
 
 
 def plot_force(sample: dict, path: str | Path) -> Path:

@@ -1,7 +1,7 @@
 """Streaming sEMG features (pure, causal, state carried across blocks; DESIGN §8).
 
 Windows are defined in time, not samples, so a 200 Hz Myo recording and the 1 kHz synthetic
-stream go through the same code: band-pass 15 Hz to just below Nyquist, rectify, mean absolute
+stream go through the same code: band-pass 15 Hz to min(500 Hz, just below Nyquist), rectify, mean absolute
 value over 50 ms windows (for the classifier), and the L2 norm across channels averaged over
 250 ms (for the force estimators).
 """
@@ -15,6 +15,7 @@ import numpy as np
 from common.iir import SosFilter, butter_sos
 
 LOW_HZ = 15.0
+HIGH_HZ = 500.0  # the paper's upper edge: sEMG holds little power above it
 HIGH_FRACTION_OF_NYQUIST = 0.9
 
 
@@ -23,11 +24,24 @@ def samples_for(seconds: float, rate_hz: float) -> int:
 
 
 class BandPass:
-    """4th-order Butterworth band-pass, 15 Hz to 0.9·Nyquist (450 Hz at 1 kHz, 90 Hz at 200 Hz)."""
+    """4th-order Butterworth band-pass, 15 Hz to min(500 Hz, 0.9·Nyquist): 450 Hz at 1 kHz, 90 Hz
+    at 200 Hz, 500 Hz at 2 kHz.
+
+    The paper's 15–500 Hz band assumes sampling at 1 kHz or more: its upper edge is clipped to
+    0.9·Nyquist, because an edge at or above Nyquist is not a band-pass at all (a 15–500 Hz design
+    on a 200 Hz Myo stream would not even be realisable). Where the rate leaves less than an
+    octave above 15 Hz (below about 67 Hz sampling) only the 15 Hz high-pass is kept, and
+    `band_hz` says so.
+    """
 
     def __init__(self, rate_hz: float, n_channels: int, low_hz: float = LOW_HZ) -> None:
-        high = HIGH_FRACTION_OF_NYQUIST * rate_hz / 2
-        self.sos = butter_sos(4, (low_hz, high), rate_hz, "bandpass")
+        high = min(HIGH_HZ, HIGH_FRACTION_OF_NYQUIST * rate_hz / 2)
+        if high >= 2 * low_hz:
+            self.band_hz: tuple[float, float] = (low_hz, high)
+            self.sos = butter_sos(4, (low_hz, high), rate_hz, "bandpass")
+        else:
+            self.band_hz = (low_hz, rate_hz / 2)
+            self.sos = butter_sos(4, low_hz, rate_hz, "highpass")
         self._filter = SosFilter(self.sos, n_channels)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

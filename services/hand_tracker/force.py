@@ -137,32 +137,80 @@ class SignChanges:
         return len(self.x)
 
 
+class RunningRange:
+    """max − min of the last `window` samples in O(1) amortised a sample (monotonic deques)."""
+
+    def __init__(self, window: int) -> None:
+        self.window = window
+        self._k = 0
+        self._max: deque[tuple[int, float]] = deque()
+        self._min: deque[tuple[int, float]] = deque()
+
+    def push(self, x: float) -> None:
+        k = self._k = self._k + 1
+        while self._max and self._max[-1][1] <= x:
+            self._max.pop()
+        while self._min and self._min[-1][1] >= x:
+            self._min.pop()
+        self._max.append((k, x))
+        self._min.append((k, x))
+        for q in (self._max, self._min):
+            if q[0][0] <= k - self.window:
+                q.popleft()
+
+    def span(self) -> float:
+        return self._max[0][1] - self._min[0][1] if self._max else 0.0
+
+    def peak(self) -> float:
+        return self._max[0][1] if self._max else 0.0
+
+
+RELEASE_WINDOWS = 10  # the release detector looks 10 discriminator windows back (0.5 s at 50 ms)
+
+
 class CompensatedLog(ForceEstimator):
     """The paper's model: the log curve while force builds up, the tangent at the last local
     maximum x* while a grip is held — so the estimate does not sink as the muscles fatigue.
 
     State discriminator over the last N samples of Δx: rising with a zero-crossing rate below ε
-    is transient, anything else steady. Output clamped to [f_min, f_max] above the dead zone δ
-    (below it the hand is at rest: 0).
+    is transient, anything else steady (the paper) — except a release: an envelope fallen by
+    more than `release_drop` (60 %) below its peak of the last 0.5 s (RELEASE_WINDOWS windows) is
+    transient too, so the output follows the log curve down instead of the tangent at x*, which
+    lies above the concave curve and lagged far above the measured force after each release.
+    Fatigue lowers the envelope by a few percent a second, far too slowly to count as a release.
+    On the shared Myo + FSR set this gate is what keeps the compensation from being worse than
+    the plain log on average; stricter gates (30–50 %) did better there but broke the synthetic
+    fatigue hold, whose compensation relies on x* latched at an earlier peak (see
+    docs/hand_tracker.md).
+
+    Real rigs are rarely tared and not always in newtons: below the dead zone δ (the hand at
+    rest) the output is the rest force measured in training (`f_rest`, not 0), and the clamp
+    [f_min, f_max] comes from the training force's range in its own units, widened by half the
+    range above so that a harder grip than any in training is not cut off.
     """
 
     name = "log_compensated"
 
     def __init__(self, window: int = 50, zcr_eps: float = 0.2, dead_zone: float | None = None,
-                 f_min: float = 0.0, f_max: float | None = None, base: Logarithmic | None = None) -> None:  # fmt: skip
-        self.window, self.zcr_eps = window, zcr_eps
-        self.dead_zone, self.f_min, self.f_max = dead_zone, f_min, f_max
+                 f_min: float | None = None, f_max: float | None = None, base: Logarithmic | None = None,
+                 f_rest: float | None = None, release_drop: float = 0.6) -> None:  # fmt: skip
+        self.window, self.zcr_eps, self.release_drop = window, zcr_eps, release_drop
+        self.dead_zone, self.f_min, self.f_max, self.f_rest = dead_zone, f_min, f_max, f_rest
         self.base = base or Logarithmic()
-        self._st = CompensatorState()
-        self._window = SignChanges(window)
+        self.reset()
 
     def fit(self, x, force):
         self.base.fit(x, force)
+        rest = force <= np.percentile(force, 5) + 1e-9 * max(1.0, float(np.ptp(force)))
         if self.dead_zone is None:  # below the envelope seen at near-zero force: rest
-            rest = x[force <= np.percentile(force, 5) + 1e-9]
-            self.dead_zone = float(np.median(rest)) if len(rest) else 0.0
+            self.dead_zone = float(np.median(x[rest])) if rest.any() else 0.0
+        if self.f_rest is None:
+            self.f_rest = float(np.median(force[rest])) if rest.any() else float(np.min(force))
+        lo, hi = float(np.min(force)), float(np.max(force))
+        if self.f_min is None:
+            self.f_min = lo
         if self.f_max is None:
-            self.f_max = float(np.max(force))
+            self.f_max = hi + 0.5 * (hi - lo)
         return self
 
     def curve(self, x):
@@ -171,6 +219,7 @@ class CompensatedLog(ForceEstimator):
     def reset(self) -> None:
         self._st = CompensatorState()
         self._window = SignChanges(self.window)
+        self._range = RunningRange(RELEASE_WINDOWS * self.window)
 
     @property
     def state(self) -> CompensatorState:
@@ -179,9 +228,12 @@ class CompensatedLog(ForceEstimator):
     def step(self, x: float) -> float:
         w = self._window
         w.push(x)
+        self._range.push(x)
         st = self._st
         if len(w) > 2:
-            st.state = "transient" if w.rising() and w.zcr() < self.zcr_eps else "steady"
+            paper_transient = w.rising() and w.zcr() < self.zcr_eps
+            released = x < (1.0 - self.release_drop) * self._range.peak()
+            st.state = "steady" if not (paper_transient or released) else "transient"
         if st.state == "transient" or st.x_star is None:
             st.x_star = x if st.x_star is None or st.state == "transient" else st.x_star
             f = self.base.curve_at(x)
@@ -190,8 +242,9 @@ class CompensatedLog(ForceEstimator):
             f = self.base.curve_at(xs) + self.base.slope(xs) * (x - xs)
         if x < (self.dead_zone or 0.0):
             st.x_star = None
-            return 0.0
-        return min(max(f, self.f_min), self.f_max if self.f_max is not None else math.inf)
+            f = self.f_rest if self.f_rest is not None else 0.0
+        lo = self.f_min if self.f_min is not None else -math.inf
+        return min(max(f, lo), self.f_max if self.f_max is not None else math.inf)
 
     def estimate(self, x):
         return np.array([self.step(float(v)) for v in x])

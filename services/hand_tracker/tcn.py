@@ -9,6 +9,7 @@ numpy, so the live service runs the model on its last 61 feature rows without im
 
 from __future__ import annotations
 
+import os
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -79,7 +80,7 @@ def train(inputs: list[tuple[np.ndarray, np.ndarray]], epochs: int = 30, seed: i
     import torch
 
     torch.manual_seed(seed)
-    torch.set_num_threads(2)
+    torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "2")))  # the caller may share the CPU
     model = build(inputs[0][0].shape[1])
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     rng = np.random.default_rng(seed)
