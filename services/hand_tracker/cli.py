@@ -129,7 +129,9 @@ def eval_gesture(args: argparse.Namespace) -> dict:
         return {k: r[k] for k in ("accuracy", "accuracy_note", "decision_delay_ms")}
     from services.hand_tracker.evaluate import evaluate_gesture
 
-    return evaluate_gesture(args.data, window_s=args.window_ms / 1e3, train_fraction=args.train_fraction)
+    return evaluate_gesture(
+        args.data, window_s=args.window_ms / 1e3, train_fraction=args.train_fraction, features=args.features
+    )
 
 
 def write(result: dict, args: argparse.Namespace) -> None:
@@ -211,6 +213,9 @@ def add_eval_commands(ev) -> None:
         "--train-fraction",
         type=float,
         help="files without _train_/_test_ in their names: the first F of each (group, label)'s `rep`s train",
+    )
+    p.add_argument(
+        "--features", choices=["mav", "td"], default="mav", help="log-MAV (the paper) or Hudgins TD"
     )
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")

@@ -16,8 +16,9 @@ import numpy as np
 
 from common.dataset import Recording, list_recordings, load_recording
 from common.errors import UserError
+from services.hand_tracker.calibration import calibration_scale, normalised_force
 from services.hand_tracker.elm import ExtremeLearningMachine
-from services.hand_tracker.features import features_of
+from services.hand_tracker.features import features_of, hudgins_td
 from services.hand_tracker.force import make_estimator
 from services.hand_tracker.metrics import prmse, r2_score, summarise
 from services.hand_tracker.voting import MajorityVote
@@ -29,19 +30,6 @@ def force_inputs(rec: Recording, name: str) -> np.ndarray:
     """The estimator's input: per-channel MAV for the ridge, the L2-norm envelope otherwise."""
     feats = features_of(rec.emg.astype(np.float64), rec.fs)
     return feats.mav_force if name == "ridge_mav" else feats.envelope
-
-
-def normalised_force(force: np.ndarray) -> np.ndarray:
-    """0 at the recording's rest level (5th percentile, so an untared offset cancels), 1 at its
-    peak: the only force scale two people or two rigs share (fraction of the strongest grip)."""
-    rest, peak = float(np.percentile(force, 5)), float(np.max(force))
-    return (force - rest) / (peak - rest if peak > rest else 1.0)
-
-
-def calibration_scale(x: np.ndarray, k: int) -> np.ndarray:
-    """Per-person input scale from the first k samples only (causal: a live session knows it
-    after its calibration part): the 95th percentile of each channel's envelope/MAV."""
-    return np.maximum(np.percentile(x[:k], 95, axis=0), 1e-12)
 
 
 def fit_predict(name: str, train: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray, k: int,
@@ -174,11 +162,20 @@ def plot_force(sample: dict, path: str | Path) -> Path:
     return save(fig, path)
 
 
-def gesture_windows(rec: Recording, window_s: float, hop_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """log-MAV feature rows every hop (after the first full window) and their sample indices."""
-    mav = features_of(rec.emg.astype(np.float64), rec.fs, mav_s=window_s).mav
+GESTURE_FEATURES = ("mav", "td")
+
+
+def gesture_windows(rec: Recording, window_s: float, hop_s: float, features: str = "mav") -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Feature rows every hop (after the first full window) and their sample indices: log-MAV
+    (the paper's) or Hudgins' time-domain set (log MAV, log WL, ZC, SSC per channel)."""
+    emg = rec.emg.astype(np.float64)
     start = round(window_s * rec.fs)
-    idx = np.arange(start, len(mav), max(1, round(hop_s * rec.fs)))
+    idx = np.arange(start, len(emg), max(1, round(hop_s * rec.fs)))
+    if features == "td":
+        return hudgins_td(emg, rec.fs, window_s)[idx], idx
+    if features != "mav":
+        raise UserError(f"unknown gesture features {features!r}: choose one of {', '.join(GESTURE_FEATURES)}")
+    mav = features_of(emg, rec.fs, mav_s=window_s).mav
     return np.log(mav[idx] + 1e-6), idx
 
 
@@ -236,7 +233,7 @@ def _rep_number(r: Recording) -> float:
 
 def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 0.01,
                      hidden_per_class: int = 10, vote: int = 5, stable: int = 5, seed: int = 0,
-                     train_fraction: float | None = None) -> dict:  # fmt: skip
+                     train_fraction: float | None = None, features: str = "mav") -> dict:  # fmt: skip
     recs = [load_recording(p) for p in list_recordings(folder)]
     groups = gesture_splits(recs, train_fraction)
     per_group = {}
@@ -244,13 +241,13 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
     for group, sets in sorted(groups.items()):
         X, y = [], []
         for r in sets["train"]:
-            f, _ = gesture_windows(r, window_s, hop_s)
+            f, _ = gesture_windows(r, window_s, hop_s, features)
             X.append(f)
             y += [r.label] * len(f)
         model = ExtremeLearningMachine(hidden_per_class, seed).fit(np.concatenate(X), y)
         true, pred = [], []
         for r in sets["test"]:
-            f, idx = gesture_windows(r, window_s, hop_s)
+            f, idx = gesture_windows(r, window_s, hop_s, features)
             voter = MajorityVote(vote)
             decisions = [voter(p) for p in model.predict(f)]
             true += [r.label] * len(decisions)
@@ -267,6 +264,7 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
         "split": "file names"
         if train_fraction is None
         else f"file names, else first {train_fraction:g} of reps",
+        "features": features,
         "window_ms": window_s * 1e3,
         "hop_ms": hop_s * 1e3,
         "classes": classes,

@@ -94,3 +94,34 @@ class FeatureStream:
 def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25) -> Features:
     """Whole-recording version of FeatureStream (the same causal filters, one call)."""
     return FeatureStream(rate_hz, emg.shape[1], mav_s, envelope_s)(emg)
+
+
+def moving_sum(x: np.ndarray, n: int) -> np.ndarray:
+    """Causal sum over the last n rows (zeros before the start), one pass of cumsum."""
+    c = np.cumsum(np.concatenate([np.zeros((n, *x.shape[1:])), x]), axis=0)
+    return c[n:] - c[:-n]
+
+
+TD_FEATURES = ("mav", "wl", "zc", "ssc")
+
+
+def hudgins_td(emg: np.ndarray, rate_hz: float, window_s: float = 0.05) -> np.ndarray:
+    """Hudgins' time-domain set per channel, causal, one row per sample: (n, 4·C) columns
+    [log MAV, log WL, ZC, SSC] over the last `window_s` of the band-passed signal.
+
+    WL (waveform length, mean |Δx|) adds the signal's frequency content to its amplitude, ZC and
+    SSC (fractions of samples with a zero crossing / slope sign change) its spectral shape; the
+    logs make amplitude features additive across people, as for the MAV-only classifier.
+    Thresholds are 0 (LibEMG's default): the band-pass already removes the offset.
+    """
+    y = BandPass(rate_hz, emg.shape[1])(emg.astype(np.float64))
+    n = samples_for(window_s, rate_hz)
+    d = np.diff(y, axis=0, prepend=y[:1])
+    zc = np.zeros_like(y)
+    zc[1:] = (y[1:] * y[:-1]) < 0
+    ssc = np.zeros_like(y)
+    ssc[1:] = (d[1:] * d[:-1]) < 0
+    mav, wl = moving_sum(np.abs(y), n) / n, moving_sum(np.abs(d), n) / n
+    return np.column_stack(
+        [np.log(mav + 1e-6), np.log(wl + 1e-6), moving_sum(zc, n) / n, moving_sum(ssc, n) / n]
+    )

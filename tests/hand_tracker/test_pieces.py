@@ -150,3 +150,19 @@ def test_the_tcn_is_selectable_as_the_live_force_model(models, tmp_path):
     assert all(np.isfinite(f) and 0 <= f <= 35 for f in forces)
     with pytest.raises(ModelError, match="trained for 8 channels, the stream has 6"):
         ForceModel.load(path, n_channels=6)
+
+
+def test_hudgins_time_domain_features_of_a_sine_match_their_closed_forms():
+    from services.hand_tracker.features import hudgins_td
+
+    rate_hz, f_hz, amp = 1000.0, 50.0, 3.0
+    t = np.arange(4000) / rate_hz
+    x = np.column_stack([amp * np.sin(2 * np.pi * f_hz * t), 0.5 * amp * np.sin(2 * np.pi * f_hz * t)])
+    td = hudgins_td(x, rate_hz, window_s=0.2)[-1000:]  # settled filter, full windows
+    log_mav, log_wl, zc, ssc = (td[:, i * 2 : i * 2 + 2] for i in range(4))
+    assert np.allclose(np.exp(log_mav[:, 0]), 2 * amp / np.pi, rtol=0.03)  # mean |A sin|
+    assert np.allclose(np.exp(log_wl[:, 0]), 4 * amp * f_hz / rate_hz, rtol=0.03)  # 4A per period
+    assert np.allclose(log_mav[:, 0] - log_mav[:, 1], np.log(2), atol=0.01)  # amplitude is additive in log
+    assert np.allclose(zc, 2 * f_hz / rate_hz, atol=0.006) and np.allclose(
+        ssc, 2 * f_hz / rate_hz, atol=0.006
+    )

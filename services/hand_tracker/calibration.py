@@ -1,0 +1,30 @@
+"""Per-person scales that make recordings of different people and rigs comparable (pure numpy).
+
+Force: 0 at the recording's rest level, 1 at its peak — the one scale two people or two load
+cells share (fraction of the strongest grip), whatever the units or an untared offset.
+EMG: statistics of the first samples only, so a live session has them after a calibration
+part at its start and nothing later in the recording leaks into them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def normalised_force(force: np.ndarray) -> np.ndarray:
+    """0 at the 5th percentile (the rest level: an untared offset cancels), 1 at the peak."""
+    rest, peak = float(np.percentile(force, 5)), float(np.max(force))
+    return (force - rest) / (peak - rest if peak > rest else 1.0)
+
+
+def calibration_scale(x: np.ndarray, k: int) -> np.ndarray:
+    """Per-channel input scale from the first k samples: the 95th percentile of each column."""
+    return np.maximum(np.percentile(x[: max(1, k)], 95, axis=0), 1e-12)
+
+
+def log_calibration(log_x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(centre, spread) per channel of log-amplitude features over the first k rows: the median
+    and the 5–95 % range, robust to the few bursts a short calibration holds."""
+    cal = log_x[: max(2, k)]
+    lo, mid, hi = np.percentile(cal, [5, 50, 95], axis=0)
+    return mid, np.maximum(hi - lo, 1e-6)
