@@ -148,7 +148,8 @@ def _brief(result: dict) -> str:
         c = result.get("compensation_vs_log")
         if c:
             lines.append(f"log_compensated vs log: improves {len(c['improves'])}, hurts {len(c['hurts'])}, "
-                         f"same {len(c['same'])} recordings (Δr² mean {c['delta_r2_mean']:+.3f})")  # fmt: skip
+                         f"same {len(c['same'])} recordings (Δr² mean {c['delta_r2_mean']:+.3f}); "
+                         f"compensation on in {len(c.get('switched_on', []))}")  # fmt: skip
         return "\n".join([*lines, f"best: {result['best']}   plot: {result.get('plot')}"])
     return json.dumps(result, indent=2)
 

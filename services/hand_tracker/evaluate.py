@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from common.errors import UserError
 from services.hand_tracker.calibration import calibration_scale, normalised_force
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of, hudgins_td
-from services.hand_tracker.force import make_estimator
+from services.hand_tracker.force import ForceEstimator, make_estimator
 from services.hand_tracker.metrics import prmse, r2_score, summarise
 from services.hand_tracker.voting import MajorityVote
 
@@ -32,8 +33,15 @@ def force_inputs(rec: Recording, name: str) -> np.ndarray:
     return feats.mav_force if name == "ridge_mav" else feats.envelope
 
 
+class Fold(NamedTuple):
+    rec: Recording
+    predicted: np.ndarray  # after the fit part
+    measured: np.ndarray
+    compensated: bool | None = None  # log_compensated: whether its fit switched compensation on
+
+
 def fit_predict(name: str, train: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray, k: int,
-                fs: float) -> np.ndarray:  # fmt: skip
+                fs: float) -> tuple[np.ndarray, ForceEstimator]:  # fmt: skip
     """Fit one estimator on the training traces, run it causally over the test recording's
     first k samples (so a stateful model enters the test warm), return its output after k."""
     model = make_estimator(name, fs).fit(
@@ -41,14 +49,18 @@ def fit_predict(name: str, train: list[tuple[np.ndarray, np.ndarray]], x: np.nda
     )
     model.reset()
     model.estimate(x[:k])
-    return model.estimate(x[k:])
+    return model.estimate(x[k:]), model
+
+
+def _fold(rec: Recording, out: tuple[np.ndarray, ForceEstimator], measured: np.ndarray) -> Fold:
+    return Fold(rec, out[0], measured, getattr(out[1], "compensate", None))
 
 
 def force_split_fit(rec: Recording, name: str, train_fraction: float = 0.6):
     """Within-recording: fit on the first part, predict the rest; (prediction, measured)."""
     x = force_inputs(rec, name)
     k = int(train_fraction * len(x))
-    return fit_predict(name, [(x[:k], rec.force[:k])], x, k, rec.fs), rec.force[k:]
+    return fit_predict(name, [(x[:k], rec.force[:k])], x, k, rec.fs)[0], rec.force[k:]
 
 
 PROTOCOLS = ("within", "logo")
@@ -56,7 +68,7 @@ PROTOCOLS = ("within", "logo")
 
 def force_folds(recs: list[Recording], name: str, protocol: str, train_fraction: float = 0.6,
                 tcn_epochs: int | None = None):  # fmt: skip
-    """(recording, prediction, measured) over each recording's last 1 − train_fraction.
+    """Fold(recording, prediction, measured, …) over each recording's last 1 − train_fraction.
 
     within: fit on the same recording's first part, in its own units. logo (leave one group
     out): fit on every other group's recordings and test on this one, with force normalised
@@ -70,12 +82,13 @@ def force_folds(recs: list[Recording], name: str, protocol: str, train_fraction:
     if name == "tcn":
         from services.hand_tracker import tcn
 
-        yield from tcn.folds(recs, ks, protocol, epochs=tcn_epochs)
+        for rec, p, y in tcn.folds(recs, ks, protocol, epochs=tcn_epochs):
+            yield Fold(rec, p, y)
         return
     xs = [force_inputs(r, name) for r in recs]
     if protocol == "within":
         for r, x, k in zip(recs, xs, ks, strict=True):
-            yield r, fit_predict(name, [(x[:k], r.force[:k])], x, k, r.fs), r.force[k:]
+            yield _fold(r, fit_predict(name, [(x[:k], r.force[:k])], x, k, r.fs), r.force[k:])
         return
     groups = sorted({r.group or r.name for r in recs})
     if len(groups) < 2:
@@ -85,7 +98,7 @@ def force_folds(recs: list[Recording], name: str, protocol: str, train_fraction:
     for i, r in enumerate(recs):
         g = r.group or r.name
         train = [(zs[j], ys[j]) for j, q in enumerate(recs) if (q.group or q.name) != g]
-        yield r, fit_predict(name, train, zs[i], ks[i], r.fs), ys[i][ks[i] :]
+        yield _fold(r, fit_predict(name, train, zs[i], ks[i], r.fs), ys[i][ks[i] :])
 
 
 def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | None = None,
@@ -99,10 +112,13 @@ def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | 
     names = [*FORCE_MODELS, *(("tcn",) if with_tcn else ())]
     models: dict[str, dict] = {}
     per_recording: dict[str, dict[str, float]] = defaultdict(dict)
+    switched_on: list[str] = []
     sample: dict = {}
     for name in tqdm(names, desc=f"force models ({protocol})", unit="model", leave=False):
         r2s, prmses = [], []
-        for rec, p, y in force_folds(recs, name, protocol, tcn_epochs=tcn_epochs):
+        for rec, p, y, compensated in force_folds(recs, name, protocol, tcn_epochs=tcn_epochs):
+            if compensated:
+                switched_on.append(rec.name)
             r2s.append(r2_score(y, p))
             prmses.append(prmse(y, p))
             per_recording[rec.name][name] = r2s[-1]
@@ -118,7 +134,7 @@ def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | 
         "recordings": len(recs),
         "models": models,
         "best": best,
-        "compensation_vs_log": compensation_vs_log(per_recording),
+        "compensation_vs_log": compensation_vs_log(per_recording) | {"switched_on": sorted(switched_on)},
         "per_recording_r2": dict(per_recording),
     }, sample
 

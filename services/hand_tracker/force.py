@@ -183,6 +183,11 @@ class CompensatedLog(ForceEstimator):
     fatigue hold, whose compensation relies on x* latched at an earlier peak (see
     docs/hand_tracker.md).
 
+    The compensation is for fatigue during long constant holds. `fit` switches it on only where
+    it lowers the error on the training trace compared with the plain curve (same rest level and
+    clamps), so a recording without fatigue keeps the plain log (on the shared set it stayed on in
+    1 of 16 recordings); unfitted or `compensate=True` it always runs, as in the paper.
+
     Real rigs are rarely tared and not always in newtons: below the dead zone δ (the hand at
     rest) the output is the rest force measured in training (`f_rest`, not 0), and the clamp
     [f_min, f_max] comes from the training force's range in its own units, widened by half the
@@ -193,8 +198,10 @@ class CompensatedLog(ForceEstimator):
 
     def __init__(self, window: int = 50, zcr_eps: float = 0.2, dead_zone: float | None = None,
                  f_min: float | None = None, f_max: float | None = None, base: Logarithmic | None = None,
-                 f_rest: float | None = None, release_drop: float = 0.6) -> None:  # fmt: skip
+                 f_rest: float | None = None, release_drop: float = 0.6,
+                 compensate: bool | None = None) -> None:  # fmt: skip
         self.window, self.zcr_eps, self.release_drop = window, zcr_eps, release_drop
+        self.compensate = compensate
         self.dead_zone, self.f_min, self.f_max, self.f_rest = dead_zone, f_min, f_max, f_rest
         self.base = base or Logarithmic()
         self.reset()
@@ -211,6 +218,13 @@ class CompensatedLog(ForceEstimator):
             self.f_min = lo
         if self.f_max is None:
             self.f_max = hi + 0.5 * (hi - lo)
+        if self.compensate is None:  # on only where it beats the plain curve on the training trace
+            self.compensate = True
+            err_on = float(np.mean((self.estimate(x) - force) ** 2))
+            self.compensate = False
+            err_off = float(np.mean((self.estimate(x) - force) ** 2))
+            self.compensate = err_on < err_off
+            self.reset()
         return self
 
     def curve(self, x):
@@ -234,7 +248,7 @@ class CompensatedLog(ForceEstimator):
             paper_transient = w.rising() and w.zcr() < self.zcr_eps
             released = x < (1.0 - self.release_drop) * self._range.peak()
             st.state = "steady" if not (paper_transient or released) else "transient"
-        if st.state == "transient" or st.x_star is None:
+        if self.compensate is False or st.state == "transient" or st.x_star is None:
             st.x_star = x if st.x_star is None or st.state == "transient" else st.x_star
             f = self.base.curve_at(x)
         else:

@@ -97,7 +97,7 @@ def estimator_to_dict(est: ForceEstimator) -> dict:
     elif isinstance(est, CompensatedLog):
         d |= {"window": est.window, "zcr_eps": est.zcr_eps, "dead_zone": est.dead_zone, "f_min": est.f_min,
               "f_max": est.f_max, "a": est.base.a, "c": est.base.c, "x_floor": est.base.x_floor,
-              "f_rest": est.f_rest, "release_drop": est.release_drop}  # fmt: skip
+              "f_rest": est.f_rest, "release_drop": est.release_drop, "compensate": est.compensate}  # fmt: skip
     elif isinstance(est, Logarithmic):
         d |= {"a": est.a, "c": est.c, "x_floor": est.x_floor}
     elif isinstance(est, Ridge):
@@ -115,7 +115,7 @@ def estimator_from_dict(d: dict) -> ForceEstimator:
         # files written before f_rest / release_drop: rest at 0, no release gate (their behaviour then)
         return CompensatedLog(int(d["window"]), d["zcr_eps"], d["dead_zone"], d["f_min"], d["f_max"],
                               Logarithmic(d["a"], d["c"], d["x_floor"]), d.get("f_rest", 0.0),
-                              d.get("release_drop", math.inf))  # fmt: skip
+                              d.get("release_drop", math.inf), d.get("compensate", True))  # fmt: skip
     if name == "ridge_mav":
         r = Ridge(d["alpha"])
         r.mean, r.scale, r.w = np.array(d["mean"]), np.array(d["scale"]), np.array(d["w"])

@@ -29,7 +29,7 @@ def resampled(rec: Recording, up: int, down: int) -> Recording:
 
 
 def mean_r2(recs: list[Recording], name: str) -> float:
-    return float(np.mean([r2_score(y, p) for _, p, y in force_folds(recs, name, "within")]))
+    return float(np.mean([r2_score(y, p) for _, p, y, _ in force_folds(recs, name, "within")]))
 
 
 def assert_unchanged(recs: list[Recording], variant: list[Recording]) -> None:
