@@ -211,7 +211,7 @@ def gesture_splits(recs: list[Recording], train_fraction: float | None = None) -
         raise UserError("no labelled gesture trials (files with a `label` entry) in this folder")
     groups: dict[str, dict[str, list[Recording]]] = defaultdict(lambda: {"train": [], "test": []})
     by_rep: dict[tuple[str, str], list[Recording]] = defaultdict(list)
-    unsplit = 0
+    unsplit: list[Recording] = []
     for r in labelled:
         split = "train" if "_train_" in r.name else "test" if "_test_" in r.name else None
         if split is not None:
@@ -219,11 +219,19 @@ def gesture_splits(recs: list[Recording], train_fraction: float | None = None) -
         elif train_fraction is not None and "rep" in r.extra:
             by_rep[(r.group or "all", r.label)].append(r)
         else:
-            unsplit += 1
+            unsplit.append(r)
     if unsplit:
-        how = "give --train-fraction F" if train_fraction is None else "store a `rep` entry in each file"
+        with_rep = sum("rep" in r.extra for r in unsplit)
+        if train_fraction is None and with_rep == len(unsplit):
+            raise UserError(
+                f"{len(unsplit)} trial(s) carry `rep` but no _train_/_test_ in their names: give --train-fraction F "
+                "(0.5: the first half of each group and label's repetitions train)"
+            )
         raise UserError(
-            f"{unsplit} trial(s) have neither _train_/_test_ in the file name nor a usable `rep`: {how}"
+            f"{len(unsplit) - with_rep} trial(s) (e.g. {next(r.name for r in unsplit if 'rep' not in r.extra)}) have "
+            "neither _train_/_test_ in the file name nor a `rep` entry: rename them or store `rep`"
+            if with_rep < len(unsplit)
+            else f"{len(unsplit)} trial(s) have no _train_/_test_ in their names: give --train-fraction F"
         )
     for (group, _label), trials in sorted(by_rep.items()):
         reps = sorted({_rep_number(r) for r in trials})
