@@ -108,7 +108,12 @@ def eval_force(args: argparse.Namespace) -> dict:
 
     random.seed(0)
     result, sample = evaluate_force(
-        args.data, with_tcn=not args.no_tcn, tcn_epochs=args.tcn_epochs, protocol=args.protocol
+        args.data,
+        with_tcn=not args.no_tcn,
+        tcn_epochs=args.tcn_epochs,
+        protocol=args.protocol,
+        force_offset=args.add_offset,
+        resample_hz=args.resample_hz,
     )
     out = Path(args.out)
     result["plot"] = str(plot_force(sample, out.with_suffix(".png")))
@@ -200,6 +205,12 @@ def add_eval_commands(ev) -> None:
         choices=["within", "logo"],
         default="within",
         help="within: each recording's first 60 %% trains, last 40 %% tests; logo: leave one group out",
+    )
+    p.add_argument(
+        "--add-offset", type=float, default=0.0, help="robustness check: add this to every force value"
+    )
+    p.add_argument(
+        "--resample-hz", type=float, help="robustness check: resample every recording to this rate"
     )
     p.add_argument("--no-tcn", action="store_true")
     p.add_argument("--tcn-epochs", type=int, help="TCN training epochs (default: the model's own)")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
 
@@ -101,12 +102,32 @@ def force_folds(recs: list[Recording], name: str, protocol: str, train_fraction:
         yield _fold(r, fit_predict(name, train, zs[i], ks[i], r.fs), ys[i][ks[i] :])
 
 
+def perturbed(rec: Recording, force_offset: float = 0.0, rate_hz: float | None = None) -> Recording:
+    """The recording as another rig would give it: an untared force offset (in its own units)
+    and/or another sampling rate (polyphase EMG, force interpolated in time)."""
+    out = replace(rec, force=rec.force + force_offset) if force_offset else rec
+    if rate_hz is None or rate_hz == rec.fs:
+        return out
+    from fractions import Fraction
+
+    from scipy.signal import resample_poly
+
+    ratio = Fraction(rate_hz / rec.fs).limit_denominator(1000)
+    emg = resample_poly(out.emg.astype(np.float64), ratio.numerator, ratio.denominator, axis=0)
+    fs = rec.fs * ratio.numerator / ratio.denominator
+    force = np.interp(np.arange(len(emg)) / fs, np.arange(len(out.force)) / rec.fs, out.force)
+    return replace(out, emg=emg, fs=fs, force=force)
+
+
 def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | None = None,
-                   protocol: str = "within") -> tuple[dict, dict]:  # fmt: skip
+                   protocol: str = "within", force_offset: float = 0.0,
+                   resample_hz: float | None = None) -> tuple[dict, dict]:  # fmt: skip
     from tqdm import tqdm
 
+    if resample_hz is not None and resample_hz <= 0:
+        raise UserError(f"--resample-hz must be a positive rate, got {resample_hz}")
     recs = [load_recording(p) for p in list_recordings(folder)]
-    recs = [r for r in recs if r.force is not None]
+    recs = [perturbed(r, force_offset, resample_hz) for r in recs if r.force is not None]
     if not recs:
         raise UserError(f"{folder}: no recordings with a `force` array")
     names = [*FORCE_MODELS, *(("tcn",) if with_tcn else ())]
@@ -130,6 +151,8 @@ def evaluate_force(folder: str | Path, with_tcn: bool = True, tcn_epochs: int | 
     return {
         "data": str(folder),
         "protocol": protocol,
+        "force_offset": force_offset,
+        "resampled_hz": resample_hz,
         "protocol_note": PROTOCOL_NOTES[protocol],
         "recordings": len(recs),
         "models": models,

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from common.dataset import Recording, list_recordings, load_recording
-from services.hand_tracker.evaluate import FORCE_MODELS, force_folds
+from services.hand_tracker.evaluate import FORCE_MODELS, force_folds, perturbed
 from services.hand_tracker.features import BandPass
 from services.hand_tracker.force import CompensatedLog
 from services.hand_tracker.metrics import r2_score
@@ -19,13 +18,7 @@ OFFSET = 400.0  # an untared load cell's rest reading, in its own counts
 
 
 def resampled(rec: Recording, up: int, down: int) -> Recording:
-    """The same recording at rate·up/down: polyphase EMG, force interpolated in time."""
-    from scipy.signal import resample_poly
-
-    emg = resample_poly(rec.emg.astype(np.float64), up, down, axis=0)
-    fs = rec.fs * up / down
-    t_new, t_old = np.arange(len(emg)) / fs, np.arange(len(rec.force)) / rec.fs
-    return replace(rec, emg=emg, fs=fs, force=np.interp(t_new, t_old, rec.force))
+    return perturbed(rec, rate_hz=rec.fs * up / down)
 
 
 def mean_r2(recs: list[Recording], name: str) -> float:
@@ -59,7 +52,7 @@ def synthetic_1khz() -> list[Recording]:
 
 
 def test_an_untared_offset_leaves_every_estimators_r2_on_the_myo_set(myo_fsr):
-    assert_unchanged(myo_fsr, [replace(r, force=r.force + OFFSET) for r in myo_fsr])
+    assert_unchanged(myo_fsr, [perturbed(r, force_offset=OFFSET) for r in myo_fsr])
 
 
 def test_the_myo_set_at_1_and_2_khz_scores_as_at_its_own_200_hz(myo_fsr):
@@ -69,7 +62,7 @@ def test_the_myo_set_at_1_and_2_khz_scores_as_at_its_own_200_hz(myo_fsr):
 
 def test_a_1_khz_recording_resampled_to_200_hz_or_offset_scores_the_same(synthetic_1khz):
     assert_unchanged(synthetic_1khz, [resampled(r, 1, 5) for r in synthetic_1khz])
-    assert_unchanged(synthetic_1khz, [replace(r, force=r.force + OFFSET) for r in synthetic_1khz])
+    assert_unchanged(synthetic_1khz, [perturbed(r, force_offset=OFFSET) for r in synthetic_1khz])
 
 
 def test_the_compensated_log_rests_at_the_measured_rest_force_not_at_zero():
