@@ -23,8 +23,11 @@ def calibration_scale(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def log_calibration(log_x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """(centre, spread) per channel of log-amplitude features over the first k rows: the median
-    and the 5–95 % range, robust to the few bursts a short calibration holds."""
+    """(mean, std) per channel of log-amplitude features over the first k rows.
+
+    The mean and std of the calibration part, not robust quantiles: on the shared Myo + FSR set
+    (TCN, leave one group out) they gave r² 0.835 against 0.755 for the median and 5–95 % range,
+    and 0.844 for the non-causal whole-recording z-score — the bursts are the information here.
+    """
     cal = log_x[: max(2, k)]
-    lo, mid, hi = np.percentile(cal, [5, 50, 95], axis=0)
-    return mid, np.maximum(hi - lo, 1e-6)
+    return cal.mean(axis=0), np.maximum(cal.std(axis=0), 1e-6)

@@ -2,7 +2,10 @@
 
 4 residual blocks (two dilated causal convolutions + batch norm + ReLU each, a 1×1 convolution
 on the skip where widths differ), kernel 3, dilations 1, 2, 4, 8, 16 channels, linear head.
-Input: per-channel MAV (50 ms) at 100 Hz, z-scored per recording; target: force / recording max.
+Input: per-channel log-MAV (50 ms) at 100 Hz, normalised per person by a calibration part at the
+recording's start (calibration.log_calibration: causal, what a live session knows after its
+calibration); target: force normalised per recording (rest 0, peak 1). Training augments each
+piece with a random per-channel gain (electrode contact and placement differ between people).
 For inference the batch norms are folded into the convolutions and the weights exported to
 numpy, so the live service runs the model on its last 61 feature rows without importing torch.
 """
@@ -17,27 +20,62 @@ from pathlib import Path
 import numpy as np
 
 from common.dataset import Recording
+from services.hand_tracker.calibration import log_calibration, normalised_force
 from services.hand_tracker.features import features_of
 from services.hand_tracker.metrics import prmse, r2_score, summarise
 
 KERNEL, DILATIONS, WIDTH = 3, (1, 2, 4, 8), 16
 FEATURE_RATE_HZ = 100.0
-RECEPTIVE_FIELD = 1 + sum(2 * (KERNEL - 1) * d for d in DILATIONS)  # 61 steps = 0.61 s
 
 
-def tcn_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
-    """(steps, C) z-scored MAV features at 100 Hz and the force (normalised to its max)."""
+def receptive_field(dilations: tuple[int, ...] | None = None) -> int:
+    """Frames one output sees: two convolutions of kernel K per block, dilated d."""
+    return 1 + sum(2 * (KERNEL - 1) * d for d in (dilations or DILATIONS))
+
+
+RECEPTIVE_FIELD = receptive_field()  # 61 frames = 0.61 s at 100 Hz
+
+
+EPOCHS = 12
+BATCH = 32
+AUGMENT_GAIN_STD = 0.15  # per-channel log-gain std in calibration-normalised units, per training piece
+CALIBRATION_FRACTION = 0.6  # offline: the calibration part is the first 60 % (the within-protocol fit part)
+
+
+def frame_hop(rate_hz: float) -> int:
+    """Samples per TCN frame (FEATURE_RATE_HZ frames a second)."""
+    return max(1, round(rate_hz / FEATURE_RATE_HZ))
+
+
+def normalise_frames(log_mav: np.ndarray, k: int) -> np.ndarray:
+    mid, spread = log_calibration(log_mav, k)
+    return (log_mav - mid) / spread
+
+
+def log_mav(mav: np.ndarray) -> np.ndarray:
+    # a floor relative to the signal, since units differ (Myo counts, counts/128, volts)
+    return np.log(np.maximum(mav, 1e-4 * float(np.median(mav)) + 1e-12))
+
+
+def tcn_inputs(rec: Recording, calibration_samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, C) calibration-normalised log-MAV frames at 100 Hz and the normalised force.
+
+    calibration_samples: the recording's first samples whose EMG sets the per-person scale
+    (default: the first 60 %); later samples never enter it.
+    """
     mav = features_of(rec.emg.astype(np.float64), rec.fs).mav
-    hop = max(1, round(rec.fs / FEATURE_RATE_HZ))
-    x = mav[::hop]
-    x = (x - x.mean(axis=0)) / (x.std(axis=0) + 1e-9)
-    f = rec.force[::hop].astype(np.float64)
-    return x.astype(np.float32), (f / (np.max(f) + 1e-12)).astype(np.float32)
+    hop = frame_hop(rec.fs)
+    k = round(CALIBRATION_FRACTION * len(mav)) if calibration_samples is None else calibration_samples
+    x = normalise_frames(log_mav(mav[::hop]), -(-k // hop))
+    f = normalised_force(rec.force.astype(np.float64))[::hop]
+    return x.astype(np.float32), f.astype(np.float32)
 
 
-def build(n_inputs: int):
+def build(n_inputs: int, dilations: tuple[int, ...] | None = None):
     import torch
     from torch import nn
+
+    dilations = dilations or DILATIONS
 
     class CausalConv(nn.Module):
         def __init__(self, cin: int, cout: int, dilation: int) -> None:
@@ -63,8 +101,8 @@ def build(n_inputs: int):
     class TCN(nn.Module):
         def __init__(self) -> None:
             super().__init__()
-            widths = [n_inputs, WIDTH, WIDTH, WIDTH, WIDTH]
-            self.blocks = nn.ModuleList(Block(widths[i], widths[i + 1], d) for i, d in enumerate(DILATIONS))
+            widths = [n_inputs, *[WIDTH] * len(dilations)]
+            self.blocks = nn.ModuleList(Block(widths[i], widths[i + 1], d) for i, d in enumerate(dilations))
             self.head = nn.Conv1d(WIDTH, 1, 1)
 
         def forward(self, x):  # (batch, C, T) -> (batch, T)
@@ -75,29 +113,41 @@ def build(n_inputs: int):
     return TCN()
 
 
-def train(inputs: list[tuple[np.ndarray, np.ndarray]], epochs: int = 30, seed: int = 0, chunk: int = 256,
-          progress: bool = False):  # fmt: skip
+def train(inputs: list[tuple[np.ndarray, np.ndarray]], epochs: int | None = None, seed: int = 0, chunk: int = 256,
+          progress: bool = False, augment: float | None = None, min_steps: int = 0):  # fmt: skip
+    """Adam on MSE over overlapping chunks; `min_steps` lengthens training on small sets (one
+    recording's first part) so every fold gets a similar number of updates."""
     import torch
 
+    augment = AUGMENT_GAIN_STD if augment is None else augment
     torch.manual_seed(seed)
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "2")))  # the caller may share the CPU
     model = build(inputs[0][0].shape[1])
     opt = torch.optim.Adam(model.parameters(), lr=3e-3)
     rng = np.random.default_rng(seed)
+    chunk = min(chunk, min(len(x) for x, _ in inputs) - 1)
     pieces = [
-        (x[i : i + chunk], f[i : i + chunk]) for x, f in inputs for i in range(0, len(x) - chunk, chunk // 2)
+        (x[i : i + chunk], f[i : i + chunk])
+        for x, f in inputs
+        for i in range(0, len(x) - chunk, max(1, chunk // 2))
     ]
+    n_batches = max(1, len(pieces) // BATCH)
+    epochs = max(epochs or EPOCHS, -(-min_steps // n_batches))
     it = range(epochs)
     if progress:
         from tqdm import tqdm
 
         it = tqdm(it, desc="train TCN", unit="epoch")
+    skip = min(receptive_field(), chunk // 4)
     for _ in it:
         model.train()
-        for b in np.array_split(rng.permutation(len(pieces)), max(1, len(pieces) // 16)):
-            xb = torch.from_numpy(np.stack([pieces[i][0] for i in b])).transpose(1, 2)
+        for b in np.array_split(rng.permutation(len(pieces)), n_batches):
+            xb = np.stack([pieces[i][0] for i in b])
+            if augment > 0:
+                xb = xb + rng.normal(0.0, augment, (len(b), 1, xb.shape[2])).astype(np.float32)
+            xb = torch.from_numpy(xb).transpose(1, 2)
             fb = torch.from_numpy(np.stack([pieces[i][1] for i in b]))
-            loss = torch.mean((model(xb)[:, RECEPTIVE_FIELD:] - fb[:, RECEPTIVE_FIELD:]) ** 2)
+            loss = torch.mean((model(xb)[:, skip:] - fb[:, skip:]) ** 2)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -128,6 +178,9 @@ class NumpyTCN:
 
     def __init__(self, weights: dict[str, np.ndarray]) -> None:
         self.w = {k: np.asarray(v, dtype=np.float64) for k, v in weights.items()}
+        # block i has dilation 2**i (the paper's 1, 2, 4, 8; more blocks where validation chose them)
+        self.dilations = tuple(2**i for i in range(sum(1 for k in self.w if k.endswith("c0.w"))))
+        self.receptive_field = receptive_field(self.dilations)
 
     @staticmethod
     def _conv(x: np.ndarray, w: np.ndarray, b: np.ndarray, d: int) -> np.ndarray:
@@ -142,7 +195,7 @@ class NumpyTCN:
 
     def sequence(self, x: np.ndarray) -> np.ndarray:
         h = np.asarray(x, dtype=np.float64)
-        for i, d in enumerate(DILATIONS):
+        for i, d in enumerate(self.dilations):
             y = np.maximum(self._conv(h, self.w[f"b{i}c0.w"], self.w[f"b{i}c0.b"], d), 0)
             y = np.maximum(self._conv(y, self.w[f"b{i}c1.w"], self.w[f"b{i}c1.b"], d), 0)
             skip = h @ self.w[f"b{i}skip.w"].T + self.w[f"b{i}skip.b"] if f"b{i}skip.w" in self.w else h
@@ -150,40 +203,47 @@ class NumpyTCN:
         return h @ self.w["head.w"] + self.w["head.b"][0]
 
     def newest(self, window: np.ndarray) -> float:
-        return float(self.sequence(window[-RECEPTIVE_FIELD:])[-1])
+        return float(self.sequence(window[-self.receptive_field :])[-1])
 
 
 class TcnForce:
-    """The TCN as a live force estimator: MAV rows decimated to 100 Hz, z-scored with running
-    statistics (training z-scored per recording; a running estimate is the live equivalent),
-    the newest output scaled from "fraction of the recording's maximum" to newtons."""
+    """The TCN as a live force estimator: MAV rows decimated to 100 Hz, log, normalised by the
+    statistics of the first `calibration_s` of the stream (the calibration rest/grips at the
+    session's start, as training normalised by each recording's first part); 0 until then.
+    The newest output is scaled from "fraction of the strongest grip" to newtons."""
 
     name = "tcn"
 
     def __init__(
-        self, weights: dict[str, np.ndarray], rate_hz: float, scale_n: float, norm_tau_s: float = 20.0
+        self, weights: dict[str, np.ndarray], rate_hz: float, scale_n: float, calibration_s: float = 10.0
     ) -> None:
         self.net = NumpyTCN(weights)
-        self.hop = max(1, round(rate_hz / FEATURE_RATE_HZ))
+        self.hop = frame_hop(rate_hz)
         self.scale_n = scale_n
-        self._alpha = 1.0 / (norm_tau_s * FEATURE_RATE_HZ)
-        self._mean: np.ndarray | None = None
-        self._var: np.ndarray | None = None
+        self._calibration_rows = max(2, round(calibration_s * FEATURE_RATE_HZ))
+        self._calibration: list[np.ndarray] = []
+        self._mid: np.ndarray | None = None
+        self._spread: np.ndarray | None = None
+        self._floor = 1e-12
         self._rows: list[np.ndarray] = []
         self._phase = 0
         self._last = 0.0
 
     def reset(self) -> None:
-        pass  # the window and the running statistics carry on across gestures
+        pass  # the window and the calibration carry on across gestures
 
     def estimate_from(self, features) -> np.ndarray:
         for row in features.mav[(self.hop - self._phase) % self.hop :: self.hop]:
-            if self._mean is None:
-                self._mean, self._var = row.copy(), np.full_like(row, float(np.var(row)) + 1e-9)
-            self._mean += self._alpha * (row - self._mean)
-            self._var += self._alpha * ((row - self._mean) ** 2 - self._var)
-            self._rows.append((row - self._mean) / np.sqrt(self._var + 1e-12))
-            del self._rows[:-RECEPTIVE_FIELD]
+            if self._mid is None:
+                self._calibration.append(row.copy())
+                if len(self._calibration) < self._calibration_rows:
+                    continue
+                cal = np.array(self._calibration)
+                self._floor = 1e-4 * float(np.median(cal)) + 1e-12
+                self._mid, self._spread = log_calibration(np.log(np.maximum(cal, self._floor)), len(cal))
+            z = (np.log(np.maximum(row, self._floor)) - self._mid) / self._spread
+            self._rows.append(z)
+            del self._rows[: -self.net.receptive_field]
             self._last = max(0.0, self.net.newest(np.array(self._rows))) * self.scale_n
         self._phase = (self._phase + len(features.mav)) % self.hop
         return np.array([self._last])
@@ -197,25 +257,47 @@ def load_tcn(path: str | Path) -> tuple[dict[str, np.ndarray], int]:
         return weights, int(z["n_channels"])
 
 
-def leave_one_group_out(recs: list[Recording], epochs: int = 30) -> dict:
-    by_group: dict[str, list[Recording]] = defaultdict(list)
-    for r in recs:
-        by_group[r.group or r.name].append(r)
-    r2s, prmses = [], []
+def held(frames: np.ndarray, hop: int, n: int) -> np.ndarray:
+    """Frame outputs back at the sample rate, each held until the next frame (causal)."""
+    return frames[np.minimum(np.arange(n) // hop, len(frames) - 1)]
+
+
+def folds(recs: list[Recording], ks: list[int], protocol: str, epochs: int | None = None):
+    """(recording, prediction, normalised force) after sample k of each recording, as
+    evaluate.force_folds: within (train on the first k samples) or logo (train on the other
+    groups). The prediction runs over the whole recording (the model is causal), scored after k."""
+    epochs = epochs or EPOCHS
+    inputs = [tcn_inputs(r, k) for r, k in zip(recs, ks, strict=True)]
+    hops = [frame_hop(r.fs) for r in recs]
+    if protocol == "within":
+        for r, (x, f), k, hop in zip(recs, inputs, ks, hops, strict=True):
+            kf = -(-k // hop)
+            net = NumpyTCN(export(train([(x[:kf], f[:kf])], epochs=epochs, min_steps=300)))
+            yield r, held(net.sequence(x), hop, len(r.force))[k:], normalised_force(r.force)[k:]
+        return
+    by_group: dict[str, list[int]] = defaultdict(list)
+    for i, r in enumerate(recs):
+        by_group[r.group or r.name].append(i)
     from tqdm import tqdm
 
     for g in tqdm(sorted(by_group), desc="TCN leave-one-group-out", unit="group", leave=False):
-        train_set = [tcn_inputs(r) for h, rs in by_group.items() if h != g for r in rs]
+        train_set = [inputs[j] for h, js in by_group.items() if h != g for j in js]
         net = NumpyTCN(export(train(train_set, epochs=epochs)))
-        for r in by_group[g]:
-            x, f = tcn_inputs(r)
-            p = net.sequence(x)
-            r2s.append(r2_score(f[RECEPTIVE_FIELD:], p[RECEPTIVE_FIELD:]))
-            prmses.append(prmse(f[RECEPTIVE_FIELD:], p[RECEPTIVE_FIELD:]))
-    out = summarise(r2s, prmses)
-    out["protocol"] = (
-        f"leave-one-group-out over {len(by_group)} groups, {epochs} epochs, force normalised per recording"
-    )
+        for i in by_group[g]:
+            r, k = recs[i], ks[i]
+            yield (
+                r,
+                held(net.sequence(inputs[i][0]), hops[i], len(r.force))[k:],
+                normalised_force(r.force)[k:],
+            )
+
+
+def leave_one_group_out(recs: list[Recording], epochs: int | None = None) -> dict:
+    """The TCN leave-one-group-out, scored on each held-out recording's last 40 %."""
+    ks = [round(CALIBRATION_FRACTION * len(r.force)) for r in recs]
+    scores = [(r2_score(y, p), prmse(y, p)) for _, p, y in folds(recs, ks, "logo", epochs)]
+    out = summarise([a for a, _ in scores], [b for _, b in scores])
+    out["protocol"] = f"leave-one-group-out, {epochs or EPOCHS} epochs, force normalised per recording"
     return out
 
 
@@ -224,8 +306,8 @@ def time_inference(weights: dict[str, np.ndarray], model=None, n: int = 500) -> 
     import torch
 
     rng = np.random.default_rng(0)
-    window = rng.standard_normal((RECEPTIVE_FIELD, weights["b0c0.w"].shape[1])).astype(np.float32)
     net = NumpyTCN(weights)
+    window = rng.standard_normal((net.receptive_field, weights["b0c0.w"].shape[1])).astype(np.float32)
     results = {}
     paths = {"numpy": lambda: net.newest(window)}
     if model is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -105,3 +106,21 @@ def test_the_band_pass_stays_below_nyquist_and_passes_its_band(rate_hz):
 
 def test_a_rate_with_no_band_above_15_hz_keeps_only_the_high_pass():
     assert BandPass(50.0, 2).band_hz == (15.0, 25.0)
+
+
+def test_the_tcn_per_person_normalisation_uses_only_the_calibration_part():
+    """Causal and available live: what comes after the calibration part never changes a frame."""
+    from services.hand_tracker import tcn
+
+    rng = np.random.default_rng(0)
+    emg = rng.standard_normal((4000, 4)) * np.linspace(1, 3, 4000)[:, None]
+    force = np.maximum(0, np.sin(np.arange(4000) / 300)) * 20 + OFFSET  # grips between rests
+    rec = Recording("r", Path("r"), emg, 200.0, force=force)
+    louder = replace(rec, emg=np.concatenate([emg[:2400], 10 * emg[2400:]]))
+    a, fa = tcn.tcn_inputs(rec, calibration_samples=2400)
+    b, _ = tcn.tcn_inputs(louder, calibration_samples=2400)
+    assert np.allclose(a[:1200], b[:1200], atol=1e-5)  # 2400 samples = 1200 frames at 100 Hz
+    assert not np.allclose(a[1300:], b[1300:])
+    cal = a[:1200]
+    assert np.allclose(cal.mean(axis=0), 0, atol=1e-4) and np.allclose(cal.std(axis=0), 1, atol=1e-3)
+    assert fa.min() == pytest.approx(0.0) and fa.max() == pytest.approx(1.0)  # offset gone: rest 0, peak 1
