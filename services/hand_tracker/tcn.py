@@ -38,7 +38,7 @@ RECEPTIVE_FIELD = receptive_field()  # 61 frames = 0.61 s at 100 Hz
 
 EPOCHS = 12
 BATCH = 32
-AUGMENT_GAIN_STD = 0.15  # per-channel log-gain std in calibration-normalised units, per training piece
+AUGMENT_GAIN_STD = 0.3  # per-channel log-gain std (calibration-normalised units) per piece: LOGO r² 0.79 at 0, 0.835 at 0.15, 0.845 at 0.3
 CALIBRATION_FRACTION = 0.6  # offline: the calibration part is the first 60 % (the within-protocol fit part)
 
 
