@@ -114,9 +114,10 @@ def build(n_inputs: int, dilations: tuple[int, ...] | None = None):
 
 
 def train(inputs: list[tuple[np.ndarray, np.ndarray]], epochs: int | None = None, seed: int = 0, chunk: int = 256,
-          progress: bool = False, augment: float | None = None, min_steps: int = 0):  # fmt: skip
+          progress: bool = False, augment: float | None = None, min_steps: int = 120):  # fmt: skip
     """Adam on MSE over overlapping chunks; `min_steps` lengthens training on small sets (one
-    recording's first part) so every fold gets a similar number of updates."""
+    recording's first part, a handful of recordings) that `epochs` alone would leave at a few
+    dozen updates; leave-one-group-out folds on the shared set get ~200–250 and are unaffected."""
     import torch
 
     augment = AUGMENT_GAIN_STD if augment is None else augment
