@@ -137,29 +137,22 @@ class SignChanges:
         return len(self.x)
 
 
-class RunningRange:
-    """max − min of the last `window` samples in O(1) amortised a sample (monotonic deques)."""
+class RunningPeak:
+    """The maximum of the last `window` samples in O(1) amortised a sample (a monotonic deque):
+    the release detector runs every sample at up to 2 kHz."""
 
     def __init__(self, window: int) -> None:
         self.window = window
         self._k = 0
         self._max: deque[tuple[int, float]] = deque()
-        self._min: deque[tuple[int, float]] = deque()
 
     def push(self, x: float) -> None:
         k = self._k = self._k + 1
         while self._max and self._max[-1][1] <= x:
             self._max.pop()
-        while self._min and self._min[-1][1] >= x:
-            self._min.pop()
         self._max.append((k, x))
-        self._min.append((k, x))
-        for q in (self._max, self._min):
-            if q[0][0] <= k - self.window:
-                q.popleft()
-
-    def span(self) -> float:
-        return self._max[0][1] - self._min[0][1] if self._max else 0.0
+        if self._max[0][0] <= k - self.window:
+            self._max.popleft()
 
     def peak(self) -> float:
         return self._max[0][1] if self._max else 0.0
@@ -233,7 +226,7 @@ class CompensatedLog(ForceEstimator):
     def reset(self) -> None:
         self._st = CompensatorState()
         self._window = SignChanges(self.window)
-        self._range = RunningRange(RELEASE_WINDOWS * self.window)
+        self._peak = RunningPeak(RELEASE_WINDOWS * self.window)
 
     @property
     def state(self) -> CompensatorState:
@@ -242,11 +235,11 @@ class CompensatedLog(ForceEstimator):
     def step(self, x: float) -> float:
         w = self._window
         w.push(x)
-        self._range.push(x)
+        self._peak.push(x)
         st = self._st
         if len(w) > 2:
             paper_transient = w.rising() and w.zcr() < self.zcr_eps
-            released = x < (1.0 - self.release_drop) * self._range.peak()
+            released = x < (1.0 - self.release_drop) * self._peak.peak()
             st.state = "steady" if not (paper_transient or released) else "transient"
         if self.compensate is False or st.state == "transient" or st.x_star is None:
             st.x_star = x if st.x_star is None or st.state == "transient" else st.x_star

@@ -166,3 +166,13 @@ def test_hudgins_time_domain_features_of_a_sine_match_their_closed_forms():
     assert np.allclose(zc, 2 * f_hz / rate_hz, atol=0.006) and np.allclose(
         ssc, 2 * f_hz / rate_hz, atol=0.006
     )
+
+
+@given(st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=120), st.integers(1, 15))
+def test_the_running_peak_equals_the_window_maximum(xs, window):
+    from services.hand_tracker.force import RunningPeak
+
+    p = RunningPeak(window)
+    for k, x in enumerate(xs):
+        p.push(x)
+        assert p.peak() == max(xs[max(0, k - window + 1) : k + 1])
