@@ -1,9 +1,11 @@
 """`myolink eval force` and `myolink eval gesture`: the estimators on real recordings.
 
-Force, per recording: fit on the first 60 %, test on the last 40 % (chronological), r² and
-%RMSE (RMSE / force range of the test part); the TCN instead leave-one-group-out. Gesture:
-train on the `train` repetitions, test on the `test` ones; balanced accuracy, confusion, and
-decision delay (trial onset → first correct decision that stays for `stable` decisions).
+Force, every model under either protocol (force_folds): within-recording (fit on the first
+60 %, test on the last 40 %, chronological) or leave-one-group-out (fit on the other people,
+test on the same last 40 %); r² and %RMSE (RMSE / force range of the test part). Gesture: train
+on the `train` repetitions, test on the `test` ones (by name, or by `rep` with a train
+fraction); balanced accuracy, confusion, and decision delay (trial onset → first correct
+decision that stays for `stable` decisions).
 """
 
 from __future__ import annotations
