@@ -105,7 +105,14 @@ def eval_force(args: argparse.Namespace) -> dict:
     from services.hand_tracker.evaluate import evaluate_force, plot_force
 
     random.seed(0)
-    result, sample = evaluate_force(args.data, with_tcn=not args.no_tcn, tcn_epochs=args.tcn_epochs)
+    result, sample = evaluate_force(
+        args.data,
+        with_tcn=not args.no_tcn,
+        tcn_epochs=args.tcn_epochs,
+        protocol=args.protocol,
+        force_offset=args.add_offset,
+        resample_hz=args.resample_hz,
+    )
     out = Path(args.out)
     result["plot"] = str(plot_force(sample, out.with_suffix(".png")))
     if not args.no_tcn:
@@ -125,7 +132,9 @@ def eval_gesture(args: argparse.Namespace) -> dict:
         return {k: r[k] for k in ("accuracy", "accuracy_note", "decision_delay_ms")}
     from services.hand_tracker.evaluate import evaluate_gesture
 
-    return evaluate_gesture(args.data, window_s=args.window_ms / 1e3)
+    return evaluate_gesture(
+        args.data, window_s=args.window_ms / 1e3, train_fraction=args.train_fraction, features=args.features
+    )
 
 
 def write(result: dict, args: argparse.Namespace) -> None:
@@ -139,6 +148,11 @@ def _brief(result: dict) -> str:
     if "models" in result:
         lines = [f"{n:<16} r² mean {m['r2_mean']:.3f}  median {m['r2_median']:.3f}  %RMSE {m['prmse_mean']:.1f}"
                  for n, m in result["models"].items()]  # fmt: skip
+        c = result.get("compensation_vs_log")
+        if c:
+            lines.append(f"log_compensated vs log: improves {len(c['improves'])}, hurts {len(c['hurts'])}, "
+                         f"same {len(c['same'])} recordings (Δr² mean {c['delta_r2_mean']:+.3f}); "
+                         f"compensation on in {len(c.get('switched_on', []))}")  # fmt: skip
         return "\n".join([*lines, f"best: {result['best']}   plot: {result.get('plot')}"])
     return json.dumps(result, indent=2)
 
@@ -184,8 +198,20 @@ def add_eval_commands(ev) -> None:
     p.add_argument(
         "--synthetic", action="store_true", help="the synthetic operator: fatigue hold, steady error"
     )
+    p.add_argument(
+        "--protocol",
+        choices=["within", "logo"],
+        default="within",
+        help="within: each recording's first 60 %% trains, last 40 %% tests; logo: leave one group out",
+    )
+    p.add_argument(
+        "--add-offset", type=float, default=0.0, help="robustness check: add this to every force value"
+    )
+    p.add_argument(
+        "--resample-hz", type=float, help="robustness check: resample every recording to this rate"
+    )
     p.add_argument("--no-tcn", action="store_true")
-    p.add_argument("--tcn-epochs", type=int, default=30)
+    p.add_argument("--tcn-epochs", type=int, help="TCN training epochs (default: the model's own)")
     p.add_argument("--out", default="runs/eval/force.json")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (_need_data(a), write(eval_force(a), a), 0)[2])
@@ -193,6 +219,14 @@ def add_eval_commands(ev) -> None:
     p.add_argument("--data")
     p.add_argument("--synthetic", action="store_true")
     p.add_argument("--window-ms", type=float, default=50.0)
+    p.add_argument(
+        "--train-fraction",
+        type=float,
+        help="files without _train_/_test_ in their names: the first F of each (group, label)'s `rep`s train",
+    )
+    p.add_argument(
+        "--features", choices=["mav", "td"], default="mav", help="log-MAV (the paper) or Hudgins TD"
+    )
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (_need_data(a), write(eval_gesture(a), a), 0)[2])

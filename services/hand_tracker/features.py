@@ -1,7 +1,7 @@
 """Streaming sEMG features (pure, causal, state carried across blocks; docs/algorithms.md).
 
 Windows are defined in time, not samples, so a 200 Hz Myo recording and the 1 kHz synthetic
-stream go through the same code: band-pass 15 Hz to just below Nyquist, rectify, mean absolute
+stream go through the same code: band-pass 15 Hz to min(500 Hz, just below Nyquist), rectify, mean absolute
 value over 50 ms windows (for the classifier), and the L2 norm across channels averaged over
 250 ms (for the force estimators).
 """
@@ -15,6 +15,7 @@ import numpy as np
 from common.iir import SosFilter, butter_sos
 
 LOW_HZ = 15.0
+HIGH_HZ = 500.0  # the paper's upper edge: sEMG holds little power above it
 HIGH_FRACTION_OF_NYQUIST = 0.9
 
 
@@ -23,11 +24,24 @@ def samples_for(seconds: float, rate_hz: float) -> int:
 
 
 class BandPass:
-    """4th-order Butterworth band-pass, 15 Hz to 0.9·Nyquist (450 Hz at 1 kHz, 90 Hz at 200 Hz)."""
+    """4th-order Butterworth band-pass, 15 Hz to min(500 Hz, 0.9·Nyquist): 450 Hz at 1 kHz, 90 Hz
+    at 200 Hz, 500 Hz at 2 kHz.
+
+    The paper's 15–500 Hz band assumes sampling at 1 kHz or more: its upper edge is clipped to
+    0.9·Nyquist, because an edge at or above Nyquist is not a band-pass at all (a 15–500 Hz design
+    on a 200 Hz Myo stream would not even be realisable). Where the rate leaves less than an
+    octave above 15 Hz (below about 67 Hz sampling) only the 15 Hz high-pass is kept, and
+    `band_hz` says so.
+    """
 
     def __init__(self, rate_hz: float, n_channels: int, low_hz: float = LOW_HZ) -> None:
-        high = HIGH_FRACTION_OF_NYQUIST * rate_hz / 2
-        self.sos = butter_sos(4, (low_hz, high), rate_hz, "bandpass")
+        high = min(HIGH_HZ, HIGH_FRACTION_OF_NYQUIST * rate_hz / 2)
+        if high >= 2 * low_hz:
+            self.band_hz: tuple[float, float] = (low_hz, high)
+            self.sos = butter_sos(4, (low_hz, high), rate_hz, "bandpass")
+        else:
+            self.band_hz = (low_hz, rate_hz / 2)
+            self.sos = butter_sos(4, low_hz, rate_hz, "highpass")
         self._filter = SosFilter(self.sos, n_channels)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -80,3 +94,34 @@ class FeatureStream:
 def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25) -> Features:
     """Whole-recording version of FeatureStream (the same causal filters, one call)."""
     return FeatureStream(rate_hz, emg.shape[1], mav_s, envelope_s)(emg)
+
+
+def moving_sum(x: np.ndarray, n: int) -> np.ndarray:
+    """Causal sum over the last n rows (zeros before the start), one pass of cumsum."""
+    c = np.cumsum(np.concatenate([np.zeros((n, *x.shape[1:])), x]), axis=0)
+    return c[n:] - c[:-n]
+
+
+TD_FEATURES = ("mav", "wl", "zc", "ssc")
+
+
+def hudgins_td(emg: np.ndarray, rate_hz: float, window_s: float = 0.05) -> np.ndarray:
+    """Hudgins' time-domain set per channel, causal, one row per sample: (n, 4·C) columns
+    [log MAV, log WL, ZC, SSC] over the last `window_s` of the band-passed signal.
+
+    WL (waveform length, mean |Δx|) adds the signal's frequency content to its amplitude, ZC and
+    SSC (fractions of samples with a zero crossing / slope sign change) its spectral shape; the
+    logs make amplitude features additive across people, as for the MAV-only classifier.
+    Thresholds are 0 (LibEMG's default): the band-pass already removes the offset.
+    """
+    y = BandPass(rate_hz, emg.shape[1])(emg.astype(np.float64))
+    n = samples_for(window_s, rate_hz)
+    d = np.diff(y, axis=0, prepend=y[:1])
+    zc = np.zeros_like(y)
+    zc[1:] = (y[1:] * y[:-1]) < 0
+    ssc = np.zeros_like(y)
+    ssc[1:] = (d[1:] * d[:-1]) < 0
+    mav, wl = moving_sum(np.abs(y), n) / n, moving_sum(np.abs(d), n) / n
+    return np.column_stack(
+        [np.log(mav + 1e-6), np.log(wl + 1e-6), moving_sum(zc, n) / n, moving_sum(ssc, n) / n]
+    )
