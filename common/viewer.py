@@ -8,6 +8,8 @@ recorder and `myolink view`:
 - `<rig>/view/tf` (foxglove.FrameTransforms) and `<rig>/view/scene` (foxglove.SceneUpdate): the
   robot, its hand and the objects from `robot/scene`, each body a frame under `world` and its
   geoms as primitives, with an arrow per fingertip whose length is its contact force;
+- `<rig>/view/prosthesis` (foxglove.SceneUpdate): the prosthetic hand's phalanges from
+  `prosthesis/state`, each finger reddening with its measured force;
 - `<rig>/view/log` (foxglove.Log): every service's log lines from `log/<service>`.
 
 Foxglove's own message types are protobuf-encoded with foxglove-sdk's classes (its 3D and Log
@@ -18,6 +20,8 @@ from __future__ import annotations
 
 import base64
 import functools
+import itertools
+import math
 from dataclasses import dataclass
 
 import msgspec
@@ -25,11 +29,15 @@ import numpy as np
 
 from common import keys, streams
 from common.messages import EmgBlock, LogRecord, Message, json_schema
+from common.messages.prosthesis import ProsthesisState
 from common.messages.robot import RobotScene
 from common.messages.schema import foxglove_schema
 
 ARROW_M_PER_N = 0.005  # a fingertip's force arrow: 5 mm per newton
 EMG_VIEW, TF_VIEW, SCENE_VIEW, LOG_VIEW = "view/emg", "view/tf", "view/scene", "view/log"
+PROSTHESIS_VIEW = "view/prosthesis"
+PROSTHESIS_ORIGIN_M = (0.0, 0.7, 1.0)  # where the prosthetic hand is drawn, beside the robot
+FINGER_PITCH_M = 0.022  # fingers side by side along y
 LOG_LEVELS = {"DEBUG": "Debug", "INFO": "Info", "WARNING": "Warning", "ERROR": "Error", "CRITICAL": "Fatal"}
 
 
@@ -84,6 +92,8 @@ def derived(key: str, msg: Message, log_time_ns: int) -> list[tuple[str, Channel
         return _scene(rig, msg, log_time_ns)
     if isinstance(msg, LogRecord):
         return [_log(rig, msg, log_time_ns)]
+    if isinstance(msg, ProsthesisState) and msg.joints_mm:
+        return [_prosthesis(rig, msg, log_time_ns)]
     return []
 
 
@@ -142,6 +152,33 @@ def _scene(rig: str, msg: RobotScene, t_ns: int) -> list[tuple[str, ChannelSchem
             fm.SceneUpdate(entities=entities).encode(),
         ),
     ]
+
+
+def _prosthesis(rig: str, msg: ProsthesisState, t_ns: int) -> tuple[str, ChannelSchema, bytes]:
+    """Each phalanx a box between its joints, the fingers side by side in the x-z plane."""
+    import foxglove.messages as fm
+
+    ox, oy, oz = PROSTHESIS_ORIGIN_M
+    cubes = []
+    for i, points in enumerate(msg.joints_mm):
+        force = msg.force_n[i] if i < len(msg.force_n) else 0.0
+        shade = min(force / 5.0, 1.0)
+        color = fm.Color(r=0.6 + 0.4 * shade, g=0.6 * (1 - shade), b=0.6 * (1 - shade), a=1.0)
+        pts = list(zip(points[0::2], points[1::2], strict=True))
+        for (x0, y0), (x1, y1) in itertools.pairwise(pts):
+            length = math.hypot(x1 - x0, y1 - y0) / 1000
+            pitch = -math.atan2(y1 - y0, x1 - x0)  # about world y: the finger's +x turned towards −z
+            pose = _pose(ox + (x0 + x1) / 2000, oy + i * FINGER_PITCH_M, oz + (y0 + y1) / 2000,
+                         math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0)  # fmt: skip
+            cubes.append(
+                fm.CubePrimitive(pose=pose, size=fm.Vector3(x=length, y=0.014, z=0.014), color=color)
+            )
+    entity = fm.SceneEntity(timestamp=_timestamp(t_ns), frame_id="world", id="prosthesis", cubes=cubes)
+    return (
+        keys.key(rig, PROSTHESIS_VIEW),
+        _foxglove_schema("SceneUpdate"),
+        fm.SceneUpdate(entities=[entity]).encode(),
+    )
 
 
 def _log(rig: str, msg: LogRecord, t_ns: int) -> tuple[str, ChannelSchema, bytes]:

@@ -24,3 +24,6 @@ class ProsthesisState(Message):
     flags: list[str] = []
     applied_ns: int = 0
     solve_us: float = 0.0  # slowest MPC solve of this tick
+    # for viewers, with every 5th state: per finger its joints' points (x0, y0, x1, y1, ...) in the
+    # finger's flexion plane, mm, from the MCP (flexion turns towards −y, the palm side)
+    joints_mm: list[list[float]] = []

@@ -21,6 +21,7 @@ from common.service import Service
 from services.prosthesis.config import ProsthesisConfig
 from services.prosthesis.control import MODES, clamp_target
 from services.prosthesis.hand_control import GRASP_FINGERS, HandController
+from services.prosthesis.mechanism import FINGERS, joint_angles, phalanx_segments
 from services.prosthesis.objects import OBJECTS
 from services.prosthesis.plant import ProstheticHand
 
@@ -50,6 +51,7 @@ class ProsthesisService(Service[ProsthesisConfig]):
         self.hand_mode = "hold"
         self._flags: set[str] = set()
         self._readings = self.hand.read()
+        self._states = 0
         self._pub = self.bus.publisher(streams.PROSTHESIS_STATE)
         self._intents = self.bus.subscribe(streams.HAND_INTENT, self._on_intent)
         self.bus.answer("mode", self._ctl_mode)
@@ -142,9 +144,20 @@ class ProsthesisService(Service[ProsthesisConfig]):
                 flags=sorted(self._flags),
                 applied_ns=self._applied_ns,
                 solve_us=solve_s * 1e6,
+                joints_mm=self._joints_mm() if self._states % 5 == 0 else [],
             )
         )
         self._flags.clear()
+        self._states += 1
+
+    def _joints_mm(self) -> list[list[float]]:
+        """Each finger's joint points for its cylinder position now (the unloaded mechanism)."""
+        out = []
+        for g, x in zip(FINGERS, self._readings.x_mm, strict=True):
+            segments = phalanx_segments(g, joint_angles(g, float(x)))
+            points = [segments[0][0], *(end for _, end in segments)]
+            out.append([round(float(v), 2) for pt in points for v in pt])
+        return out
 
     def status(self) -> str:
         faulty = any(f.fault for f in self.controller.fingers)

@@ -113,7 +113,7 @@ def check_recording_in_foxglove(path, tmp_path) -> None:
         if not v["parsed"] or v["invalid"]
     }
     assert bad == {}
-    for view in ("view/tf", "view/scene", "view/emg", "view/log"):
+    for view in ("view/tf", "view/scene", "view/emg", "view/log", "view/prosthesis"):
         assert any(t.endswith(view) and v["messages"] > 0 for t, v in topics.items()), (view, sorted(topics))
     layout = json.loads((REPO / "deploy" / "foxglove" / "layout.json").read_text())
     used = {v["value"].split(".")[0] for cfg in layout["configById"].values() for v in cfg.get("paths", [])}
