@@ -14,7 +14,9 @@ def register(cli: CommandLine) -> None:
     )
     p.add_argument("src", help="dataset folder, e.g. ../shared/data/grip-force-myo-fsr")
     p.add_argument("dest", help="output folder (outside the repository)")
-    p.add_argument("--kind", help="grip-force-myo-fsr or gestures-3dc (default: the folder's name)")
+    p.add_argument(
+        "--kind", help="grip-force-myo-fsr, gestures-3dc or arm-imu-s2s (default: the folder's name)"
+    )
     p.set_defaults(func=cmd_data_import)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from common.dataset import save_recording
+from services.acquisition.arm_importers import import_arm_imu_s2s
 
 
 def fsr_counts_to_newton(counts: np.ndarray) -> np.ndarray:
@@ -94,7 +95,11 @@ def import_gestures_3dc(src: Path, dest: Path) -> list[Path]:
     return out
 
 
-IMPORTERS = {"grip-force-myo-fsr": import_grip_force, "gestures-3dc": import_gestures_3dc}
+IMPORTERS = {
+    "grip-force-myo-fsr": import_grip_force,
+    "gestures-3dc": import_gestures_3dc,
+    "arm-imu-s2s": import_arm_imu_s2s,
+}
 
 
 def import_dataset(src: str | Path, dest: str | Path, kind: str | None = None) -> list[Path]:
