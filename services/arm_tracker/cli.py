@@ -1,4 +1,4 @@
-"""The arm tracker's commands: `eval arm`."""
+"""The arm tracker's commands: `eval arm` (the synthetic operator, or real recordings with `--data`)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,14 @@ from common.cli import CommandLine
 
 def register(cli: CommandLine) -> None:
     p = cli.eval.add_parser(
-        "arm", help="arm tracker on the synthetic operator: calibration, RMSE, delay per filter"
+        "arm",
+        help="arm tracker on the synthetic operator (calibration, RMSE, delay per filter), "
+        "or on real arm recordings with --data",
+    )
+    p.add_argument(
+        "--data",
+        help="folder (or one .npz) of arm recordings (docs/arm_recordings.md): each trial calibrated from "
+        "its own events and scored against its reference per calibration method",
     )
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--seed", type=int, default=0)
@@ -21,6 +28,8 @@ def register(cli: CommandLine) -> None:
 
 
 def cmd_eval_arm(args: argparse.Namespace) -> int:
+    if args.data:
+        return cmd_eval_arm_data(args)
     from services.arm_tracker.evaluate import evaluate_arm, plot_tracking
 
     result, traces = evaluate_arm(seconds=args.seconds, seed=args.seed)
@@ -37,4 +46,39 @@ def cmd_eval_arm(args: argparse.Namespace) -> int:
                 f"  {name:<9} joint RMSE mean {f['joint_rmse_deg']['mean']:.2f}°   delay {f['delay_ms']:.1f} ms"
             )
         print(f"  plot: {result['plot']}")
+    return 0
+
+
+def cmd_eval_arm_data(args: argparse.Namespace) -> int:
+    from common.arm_dataset import list_arm_recordings, load_arm_recording
+    from services.arm_tracker.evaluate_recordings import evaluate_recording, plot_recording
+
+    out = Path(args.out if args.out != "runs/eval/arm.json" else "runs/eval/arm_data.json")
+    trials = []
+    for path in list_arm_recordings(args.data):
+        rec = load_arm_recording(path)
+        result, traces = evaluate_recording(rec)
+        result["plot"] = str(plot_recording(traces, out.with_name(f"{out.stem}_{rec.name}.png"), rec.name))
+        trials.append(result)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    report = {"data": str(args.data), "trials": trials}
+    out.write_text(json.dumps(report, indent=2))
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    for t in trials:
+        print(f"{t['trial']}  (scored: {', '.join(t['scored']) or 'nothing: no reference'})")
+        for source, methods in t["sources"].items():
+            for method, m in methods.items():
+                if not m["available"]:
+                    print(f"  {source:<7} {method:<10} n/a: {m['reason']}")
+                    continue
+                cells = [
+                    f"{j} {s['rmse_deg']:.1f}° r {s['r']:.3f} (lag {s['lag_ms']:.0f} ms removed: "
+                    f"{s['rmse_deg_lag_removed']:.1f}°)"
+                    for j, s in m["joints"].items()
+                ]
+                print(f"  {source:<7} {method:<10} " + ("   ".join(cells) or "tracked"))
+        print(f"  plot: {t['plot']}")
+    print(f"  json: {out}")
     return 0
