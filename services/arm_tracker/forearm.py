@@ -95,10 +95,30 @@ def _sign_to(axis: np.ndarray, like: np.ndarray) -> np.ndarray:
     return axis if axis @ like >= 0 else -axis
 
 
+MIN_POSTURE_ROTATION_DEG = 20.0  # below this the two postures' axis is mostly sensor noise
+MIN_WINDOW_RATE_DEG_S = 10.0  # a movement window slower than this (RMS) names no axis
+
+
 def posture_hinge(M_neutral: np.ndarray, M_bent: np.ndarray) -> tuple[np.ndarray, float]:
     """Rotation axis (upper-arm frame) and angle from the neutral to the bent posture."""
     w = log_so3(M_bent @ M_neutral.T)
-    return w / np.linalg.norm(w), float(np.linalg.norm(w))
+    angle = float(np.linalg.norm(w))
+    if np.rad2deg(angle) < MIN_POSTURE_ROTATION_DEG:
+        raise CalibrationError(
+            f"the bent-elbow posture differs from neutral by {np.rad2deg(angle):.1f}° "
+            f"(< {MIN_POSTURE_ROTATION_DEG}°): the elbow was not flexed; hold it at 90° and calibrate again"
+        )
+    return w / angle, angle
+
+
+def window_axis(w: np.ndarray, what: str) -> tuple[np.ndarray, float]:
+    """`principal_axis` of a movement window, refused when the window barely moves."""
+    rate = float(np.rad2deg(np.sqrt(np.mean(np.sum(w**2, axis=1))))) if len(w) else 0.0
+    if rate < MIN_WINDOW_RATE_DEG_S:
+        raise CalibrationError(
+            f"the {what} window moves at {rate:.1f}°/s RMS (< {MIN_WINDOW_RATE_DEG_S}°/s): no axis to find"
+        )
+    return principal_axis(w)
 
 
 def calibrate_forearm(
@@ -131,13 +151,13 @@ def calibrate_forearm(
         quality["posture_angle_deg"] = float(np.rad2deg(bent_rad))
     if method == "functional":
         w_u, _ = relative_rates(M[flexion_window], fs)
-        hinge, share = principal_axis(w_u)
+        hinge, share = window_axis(w_u, "flexion–extension")
         quality["hinge_energy_share"] = share
     if method == "posture":
         twist = up
     else:
         _, w_f = relative_rates(M[twist_window], fs)
-        twist, share = principal_axis(w_f)
+        twist, share = window_axis(w_f, "pronation–supination")
         twist = _sign_to(twist, up)
         quality["twist_energy_share"] = share
         quality["twist_vs_vertical_deg"] = float(np.rad2deg(np.arccos(np.clip(twist @ up, -1, 1))))

@@ -1,0 +1,124 @@
+"""Real-recording evaluation (`eval arm --data`): the elbow–forearm calibrations recover known angles
+from a synthetic arm with random sensor mounts, and the shared arm-imu-s2s set imports and scores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from common.arm_dataset import ArmEvent, ArmRecording, load_arm_recording, save_arm_recording
+from common.rotations import matrix_to_quat, random_rotation, rx, ry, rz
+from services.arm_tracker.evaluate_recordings import evaluate_recording
+
+FS = 100.0
+SHARED = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "arm-imu-s2s"
+
+
+def synthetic_arm(seed: int = 0) -> ArmRecording:
+    """Neutral 0–2 s, elbow 90° 2–4 s, flexion–extension 4–10 s, pronation–supination 10–16 s.
+
+    Link frames: x along the forearm's long axis, pointing up (proximal) when the arm hangs,
+    y the hinge; sensors mounted at random rotations; the shoulder sways throughout."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, 16, 1 / FS)
+    flex = np.where(t < 2, 0.0, np.pi / 2)
+    fe = (t >= 4) & (t < 10)
+    flex[fe] = 1.1 - 1.1 * np.cos(2 * np.pi * (t[fe] - 4) / 2.0)
+    pron = np.zeros_like(t)
+    ps = t >= 10
+    pron[ps] = 1.0 * np.sin(2 * np.pi * (t[ps] - 10) / 2.0)
+    pron[fe] = 0.05 * np.sin(2 * np.pi * t[fe])  # a little crosstalk, as real people do
+    A_u, A_f = random_rotation(rng), random_rotation(rng)
+    quat_u, quat_f = [], []
+    for k, tk in enumerate(t):
+        L_u = rz(0.2 * np.sin(0.7 * tk)) @ ry(0.15 * np.sin(0.4 * tk)) if tk > 2 else np.eye(3)
+        L_f = L_u @ ry(flex[k]) @ rx(pron[k])
+        quat_u.append(matrix_to_quat(L_u @ A_u))
+        quat_f.append(matrix_to_quat(L_f @ A_f))
+    events = [
+        ArmEvent("N_self", "posture", 0.5, 1.5, {"elbow": 0.0, "forearm_pronation": 0.0}),
+        ArmEvent("Alt_self", "posture", 2.5, 3.5, {"elbow": np.pi / 2, "forearm_pronation": 0.0}),
+        ArmEvent("FE", "movement", 4.0, 10.0, joints=["elbow"]),
+        ArmEvent("PS", "movement", 10.0, 16.0, joints=["forearm_pronation"]),
+    ]
+    return ArmRecording(
+        name="synthetic",
+        fs=FS,
+        quat={"upper_arm": np.array(quat_u), "forearm": np.array(quat_f)},
+        reference_rad={"elbow": flex, "forearm_pronation": pron},
+        events=events,
+        world_up=np.array([1.0, 0.0, 0.0]),
+    )
+
+
+def test_format_round_trips(tmp_path):
+    rec = synthetic_arm()
+    back = load_arm_recording(save_arm_recording(tmp_path / "a.npz", rec))
+    assert back.fs == FS and back.n_samples == rec.n_samples
+    assert np.allclose(back.quat["forearm"], rec.quat["forearm"])
+    assert [e.name for e in back.events] == ["N_self", "Alt_self", "FE", "PS"]
+    assert back.event("Alt_self").joints_rad["elbow"] == pytest.approx(np.pi / 2)
+    assert np.allclose(back.world_up, [1, 0, 0])
+
+
+def test_each_calibration_recovers_elbow_and_pronation_of_a_synthetic_arm():
+    result, _ = evaluate_recording(synthetic_arm())
+    methods = result["sources"]["imu"]
+    for method in ("posture", "functional", "combined"):
+        assert methods[method]["available"], method
+        for joint, s in methods[method]["joints"].items():
+            assert s["rmse_deg"] < 1.0, (method, joint, s["rmse_deg"])
+            assert s["r"] > 0.999 and abs(s["lag_ms"]) < 5.0, (method, joint)
+
+
+def test_axxb_needs_three_postures_and_says_so():
+    m = evaluate_recording(synthetic_arm())[0]["sources"]["imu"]["axxb"]
+    assert not m["available"] and "three postures" in m["reason"]
+
+
+def test_a_trial_without_movement_windows_reports_which_methods_it_cannot_run():
+    rec = synthetic_arm()
+    rec.events = rec.events[:2]
+    methods = evaluate_recording(rec)[0]["sources"]["imu"]
+    assert methods["posture"]["available"]
+    assert not methods["functional"]["available"] and "twist_window" in methods["functional"]["reason"]
+
+
+@pytest.mark.skipif(
+    not SHARED.is_dir(), reason=f"shared data not present ({SHARED}): real-recording checks skipped"
+)
+def test_the_shared_set_imports_and_the_cluster_control_tracks_the_elbow(tmp_path):
+    from services.acquisition.importers import import_dataset
+
+    files = import_dataset(SHARED, tmp_path, "arm-imu-s2s")
+    assert {f.stem for f in files} >= {"P001_JA_Slow", "P001_CP"}
+    rec = load_arm_recording(tmp_path / "P001_JA_Slow.npz")
+    assert set(rec.quat) == {"torso", "upper_arm", "forearm"} and set(rec.cluster_quat) == set(rec.quat)
+    assert np.isfinite(rec.quat["forearm"]).all()  # the reports' NaN last row is held
+    n = rec.samples(rec.event("N_self"))
+    assert abs(np.rad2deg(np.mean(rec.reference_rad["elbow"][n]))) < 0.5  # zeroed at neutral, not ~20°
+    result = evaluate_recording(rec)[0]
+    elbow = result["sources"]["cluster"]["combined"]["joints"]["elbow"]
+    assert elbow["r"] > 0.98  # a sanity bound, far from the figures reported in docs/arm_recordings.md
+
+
+def test_a_participant_without_reference_is_imported_unscored(tmp_path):
+    from services.acquisition.importers import import_dataset
+
+    src = tmp_path / "renamed"
+    (src / "raw").mkdir(parents=True)
+    rows = "\n".join("\t".join([str(k)] + ["1.0\t0.0\t0.0\t0.0"] * 3) + "\t" for k in range(300))
+    header = "h\nh\nh\n100.000\n3\n\n\nSample #\t" + "\t".join(
+        f"IMU{i}_Q{j}" for i in (1, 2, 3) for j in range(4)
+    )
+    (src / "raw" / "P007_Free_Report2.txt").write_text(header + "\t\n" + rows + "\n")
+    (src / "P007_event_dict.txt").write_text("{'Free': {'N_self': 1, 'Alt_self': 2}}")
+    files = import_dataset(src, tmp_path / "out", "arm-imu-s2s")
+    rec = load_arm_recording(files[0])
+    assert rec.group == "P007" and rec.trial == "Free" and not rec.reference_rad
+    result = evaluate_recording(rec)[0]
+    assert result["scored"] == []
+    # a subject who never bent the elbow: refused with the reason, not a NaN calibration
+    assert "not flexed" in result["sources"]["imu"]["posture"]["reason"]
