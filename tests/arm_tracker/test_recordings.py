@@ -122,3 +122,18 @@ def test_a_participant_without_reference_is_imported_unscored(tmp_path):
     assert result["scored"] == []
     # a subject who never bent the elbow: refused with the reason, not a NaN calibration
     assert "not flexed" in result["sources"]["imu"]["posture"]["reason"]
+
+
+def test_axxb_recovers_the_angles_when_a_third_posture_pronates():
+    from services.arm_tracker.forearm import calibrate_forearm_axxb, relative
+
+    rng = np.random.default_rng(4)
+    A_u, A_f = random_rotation(rng), random_rotation(rng)
+    known = [(0.0, 0.0), (np.pi / 2, 0.0), (np.pi / 2, 1.0)]
+    L_u = [np.eye(3), rz(0.3), rz(-0.2) @ ry(0.4)]  # the shoulder need not hold still between postures
+    S_u = [L @ A_u for L in L_u]
+    S_f = [L @ ry(f) @ rx(p) @ A_f for L, (f, p) in zip(L_u, known, strict=True)]
+    cal = calibrate_forearm_axxb(S_u, S_f, known)
+    truth = np.array([(0.3, 0.2), (1.2, -0.6), (2.0, 0.9)])
+    M = relative(np.array([A_u] * 3), np.array([ry(f) @ rx(p) @ A_f for f, p in truth]))
+    assert np.allclose(cal.angles(M), truth, atol=1e-6)
