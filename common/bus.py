@@ -199,7 +199,9 @@ class Subscription(Generic[M]):
             else:
                 ahead = msg.header.stamp_ns - remote.offset_at(recv) - recv
                 if ahead > bus.config.max_future_ns + remote.uncertainty_at(recv):
-                    bus.reject("future", str(sample.key_expr), f"stamp {ahead} ns in the future of {source}'s clock")
+                    bus.reject(
+                        "future", str(sample.key_expr), f"stamp {ahead} ns in the future of {source}'s clock"
+                    )
                     return
         if self._trace:
             msg.header.hops.append(Hop(bus.service, recv))

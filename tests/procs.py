@@ -27,7 +27,9 @@ class Hub:
         self.bus = Bus(BusConfig(listen=[self.endpoint]), rig=rig, service="testhub")
         self.procs: list[subprocess.Popen] = []
 
-    def spawn(self, service: str, *overrides: str, log: Path | None = None, env: dict | None = None) -> subprocess.Popen:
+    def spawn(
+        self, service: str, *overrides: str, log: Path | None = None, env: dict | None = None
+    ) -> subprocess.Popen:
         argv = [sys.executable, "-m", "common.cli", "run", service, "--rig", self.rig]
         argv += ["--connect", self.endpoint, "--listen", "tcp/127.0.0.1:0"]
         for o in overrides:

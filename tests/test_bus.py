@@ -157,7 +157,9 @@ def test_a_stamp_from_a_clock_with_no_offset_yet_is_counted_not_judged(pair):
     a, b = pair
     got: list[EmgBlock] = []
     b.subscribe(streams.EMG, got.append)
-    raw = a.session.declare_publisher(keys.key(a.rig, streams.EMG.name), congestion_control=zenoh.CongestionControl.BLOCK)
+    raw = a.session.declare_publisher(
+        keys.key(a.rig, streams.EMG.name), congestion_control=zenoh.CongestionControl.BLOCK
+    )
     stamp = now_ns() + 10**12  # a host whose clock is 1000 s ahead
     msg = EmgBlock(header=Header(stamp_ns=stamp, hops=[Hop("elsewhere", stamp, stamp)]), rate_hz=1e3,
                    samples=NDArray.from_numpy(np.ones((4, 8), np.float32)))  # fmt: skip

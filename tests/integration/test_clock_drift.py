@@ -17,7 +17,9 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 def test_offsets_to_a_drifting_clock_stay_within_their_uncertainty_over_60_s(hub, tmp_path):
     alive = alive_set(hub)
-    proc = hub.spawn("loadgen", "loadgen.rate_hz=50", log=tmp_path / "loadgen.log", env={RATE_ERROR_ENV: "200"})
+    proc = hub.spawn(
+        "loadgen", "loadgen.rate_hz=50", log=tmp_path / "loadgen.log", env={RATE_ERROR_ENV: "200"}
+    )
     wait_until(lambda: "loadgen" in alive, 20, "loadgen alive")
     tracker = hub.bus.clocks
     t_want = time.monotonic()
