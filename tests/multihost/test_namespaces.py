@@ -135,19 +135,18 @@ def result_prosthesis_tracked(latency: dict) -> bool:
 
 @pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, trained_models):
+    """Five hosts, each in its network namespace and with its own monotonic clock, against the
+    same deployment on loopback (one clock, no namespaces)."""
     credentials = tmp_path / "credentials"
     init_credentials(credentials, ["localhost", "127.0.0.1", "198.18.0.1"], days=1)
     models = trained_models
-    (tmp_path / "ns").mkdir()
     (tmp_path / "clocks").mkdir()
     with Lab(["router", *HOSTS]) as lab:
-        ns_latency = _check_task(deploy(tmp_path / "ns", credentials, models, lab.addresses["router"], 7447,
-                                        prefix_of=lab.exec_prefix))  # fmt: skip
-        # the same hosts, now each with its own CLOCK_MONOTONIC (Linux time namespaces)
+        # every host with its own CLOCK_MONOTONIC (Linux time namespaces), as real machines have
         clocks = deploy(tmp_path / "clocks", credentials, models, lab.addresses["router"], 7447,
                         prefix_of=lambda host: [*lab.exec_prefix(host), *own_clock(host)])  # fmt: skip
     assert not lab.left_over(), "namespaces left behind"
-    clocks_latency = _check_task(clocks)
+    ns_latency = _check_task(clocks)
     outcome = clocks["robot"]["outcome"]
     assert outcome["released_on_pedestal"] and outcome["pinch_held_s"] >= 3.0, outcome
     skipped = {h: sum(svc["counters"].get("clock.unchecked", 0) for svc in r["services"].values())
@@ -155,18 +154,17 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
     established = {f"{h}/{name}": {k.split(".")[1]: v for k, v in svc["gauges"].items() if k.endswith(".established_ms")}
                    for h, r in clocks.items() for name, svc in r["services"].items()}  # fmt: skip
     future = sum(
-        svc["counters"].get("rejected.future", 0)
-        for r in (*clocks.values(),)
-        for svc in r["services"].values()
+        svc["counters"].get("rejected.future", 0) for r in clocks.values() for svc in r["services"].values()
     )
-    one, own = ns_latency["end_to_end_ms"]["p50"], clocks_latency["end_to_end_ms"]["p50"]
-    print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 one clock": one,
-          "own clocks": own, "comparisons skipped before an offset": skipped, "rejected as future": future,
-          "offset established after (ms)": established, "clock": clocks_latency.get("clock")}, indent=1))  # fmt: skip
     assert future == 0
-    assert abs(own - one) < 1.0, (own, one)
+    # the same deployment on one clock: every host on this machine's loopback
     (tmp_path / "lo").mkdir()
     lo_latency = _check_task(deploy(tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port()))
+    own, one = ns_latency["end_to_end_ms"]["p50"], lo_latency["end_to_end_ms"]["p50"]
+    print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 own clocks": own,
+          "one clock (loopback)": one, "comparisons skipped before an offset": skipped, "rejected as future": future,
+          "offset established after (ms)": established, "clock": ns_latency.get("clock")}, indent=1))  # fmt: skip
+    assert abs(own - one) < 1.0, (own, one)
     figures = {}
     for name, key in (("sEMG → finger", "end_to_end_ms"), ("IMU → joint", "motion_to_joint_ms"),
                       ("sEMG → prosthesis", "sEMG_to_prosthesis_ms")):  # fmt: skip
