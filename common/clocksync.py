@@ -123,10 +123,6 @@ class RemoteClock:
         """A bound on |offset_at(t) − the true offset| (ns)."""
         return int(min(bound + self._drift_err * abs(t_ns - at) for at, bound in self._anchors))
 
-    def to_local(self, remote_ns: int, now_ns: int) -> int:
-        """A remote stamp on our clock."""
-        return remote_ns - self.offset_at(now_ns)
-
     def summary(self, now_ns: int) -> dict[str, float]:
         return {"offset_ms": self.offset_at(now_ns) / 1e6, "uncertainty_us": self.uncertainty_at(now_ns) / 1e3,
                 "drift_ppm": round(self.drift_ppm, 2), "exchanges": len(self.samples)}  # fmt: skip

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import msgspec
 import numpy as np
 
-from common import keys, streams
+from common import keys
 from common.messages import EmgBlock, LogRecord, Message, json_schema
 from common.messages.prosthesis import ProsthesisState
 from common.messages.robot import RobotScene
@@ -187,6 +187,3 @@ def _log(rig: str, msg: LogRecord, t_ns: int) -> tuple[str, ChannelSchema, bytes
     log = fm.Log(timestamp=_timestamp(t_ns), level=getattr(fm.LogLevel, LOG_LEVELS.get(msg.level, "Unknown")), message=msg.message,
                  name=f"{msg.service}: {msg.logger}", file=msg.file, line=msg.line)  # fmt: skip
     return keys.key(rig, LOG_VIEW), _foxglove_schema("Log"), log.encode()
-
-
-VIEW_STREAMS = (streams.EMG, streams.ROBOT_SCENE, streams.LOG)  # the streams that have derived channels

@@ -4,7 +4,6 @@
 // the first and last log time per topic, and the last JSON message per topic.
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const WebSocket = require("ws");
-const fs = require("fs");
 const path = require("path");
 
 const [url, subprotocol, seconds] = process.argv.slice(2);
