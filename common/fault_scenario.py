@@ -34,6 +34,8 @@ class Expect(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     cube_dropped: bool | None = None
     min_lifted_m: float | None = None
     min_held_s: float | None = None
+    held_through_faults: bool | None = None  # the cylinder lifted and in the hand at every robot
+    # state from each process fault until the service is back (its for_s)
     min_pinch_held_s: float | None = None  # the cube between index and thumb, both pressing
     max_force_rmse_n: float | None = None
     max_grasp_force_n: float | None = None  # measured contact force: never crushed
@@ -100,12 +102,23 @@ def check(expect: Expect, summary: dict) -> dict[str, dict]:
         if want is not None:
             actual = _get(summary, *path)
             add(name, want, actual, actual is not None and sign * (actual - want) >= 0)
+    faults = [e for e in summary.get("events", []) if e["event"] == "process_fault"]
+    recording = summary.get("recording")
     if expect.max_joint_speed_ratio is not None:
-        windows = [(e["stamp_ns"], e["stamp_ns"] + int((e["for_s"] + expect.recovery_window_s) * 1e9))
-                   for e in summary.get("events", []) if e["event"] == "process_fault"]  # fmt: skip
-        actual = joint_speed_ratio(summary["recording"], windows) if summary.get("recording") else None
+        windows = [
+            (e["stamp_ns"], e["stamp_ns"] + int((e["for_s"] + expect.recovery_window_s) * 1e9))
+            for e in faults
+        ]
+        around = around_faults(recording, windows) if recording and windows else None
+        actual = around and around["max_joint_speed_ratio"]
         add("max_joint_speed_ratio", expect.max_joint_speed_ratio, actual,
             actual is not None and actual <= expect.max_joint_speed_ratio)  # fmt: skip
+    if expect.held_through_faults is not None:
+        windows = [(e["stamp_ns"], e["stamp_ns"] + int(e["for_s"] * 1e9)) for e in faults]
+        around = around_faults(recording, windows) if recording and windows else None
+        actual = around and around["held_fraction"]
+        add("held_through_faults", expect.held_through_faults, actual,
+            actual is not None and (actual == 1.0) == expect.held_through_faults)  # fmt: skip
     services = summary.get("services", {})
     corrupted = sum(s["counters"].get("faults.corrupted", 0) for s in services.values())
     for svc in expect.corrupted_rejected_by:
@@ -122,22 +135,34 @@ def check(expect: Expect, summary: dict) -> dict[str, dict]:
     return out
 
 
-def joint_speed_ratio(recording: str, windows: list[tuple[int, int]]) -> float | None:
-    """Largest |joint velocity| / limit in the robot states received within the windows
-    (the recorder's clock, which the supervisor shares on one host)."""
+def around_faults(recording: str, windows: list[tuple[int, int]]) -> dict[str, float] | None:
+    """Over the robot states received within the windows (the recorder's clock, which the
+    supervisor shares on one host): the largest |joint velocity| / limit, and the fraction of
+    states with the cylinder lifted and pressed by the hand. None without a state in any window."""
     import numpy as np
 
     from common.arm_model import VELOCITY_LIMIT_RAD_S
     from common.mcap_io import McapReader
+    from common.world.scenario import LIFT_MIN_M
 
     reader = McapReader(recording)
     limit = np.array(VELOCITY_LIMIT_RAD_S)
-    worst = None
+    worst, held, states, z0 = 0.0, 0, 0, None
     for m in reader.messages():
         if not m.key.endswith("/" + streams.ROBOT_STATE.name):
             continue
         t = m.log_time_ns - reader.report.wall_minus_monotonic_ns
-        if any(a <= t <= b for a, b in windows):
-            ratio = float((np.abs(np.array(m.decode().joint_vel_rad_s)) / limit).max())
-            worst = ratio if worst is None else max(worst, ratio)
-    return worst
+        inside = any(a <= t <= b for a, b in windows)
+        if not inside and z0 is not None:
+            continue
+        state = m.decode()
+        if z0 is None:
+            z0 = state.object_pos_m["cylinder"][2]  # where it rests before the task
+        if inside:
+            states += 1
+            worst = max(worst, float((np.abs(np.array(state.joint_vel_rad_s)) / limit).max()))
+            lifted = state.object_pos_m["cylinder"][2] - z0 > LIFT_MIN_M
+            held += lifted and state.grasp_force_n > 0.0
+    if not states:
+        return None
+    return {"max_joint_speed_ratio": worst, "held_fraction": round(held / states, 4)}

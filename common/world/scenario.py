@@ -27,6 +27,7 @@ from common.errors import UserError
 
 SHIPPED_DIR = Path(str(resources.files("common.world") / "scenarios"))
 PATH_ENV = "MYOLINK_SCENARIO_PATH"
+LIFT_MIN_M = 0.03  # above its resting height, the cylinder counts as lifted (the task's outcomes)
 
 
 def search_path() -> list[Path]:

@@ -16,12 +16,12 @@ from common import streams
 from common.messages import HandIntent, Header, JointTarget, RobotState
 from common.messages.robot import RobotScene
 from common.service import Service
+from common.world.scenario import LIFT_MIN_M
 from services.robot import viewer_scene
 from services.robot.config import RobotConfig
 from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
-LIFT_MIN_M = 0.03
 PINCH_CONTACT_N = 0.2  # each of index and thumb, for the cube to count as pinched
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 

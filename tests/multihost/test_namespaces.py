@@ -105,13 +105,51 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
 CLOCK_OFFSETS_S = {"sensing": 3600, "robot": -120, "estimation": 777, "router": 777, "prosthesis": 45}
 
 
-def own_clock(host: str) -> list[str]:
-    """A time namespace: the host's monotonic clock CLOCK_OFFSETS_S[host] from this machine's (a
-    negative offset is capped so that the clock stays well above zero on a freshly booted machine)."""
+SERVICES_OF = {
+    "sensing": ("recorder", "acquisition"),
+    "estimation": ("arm_tracker", "hand_tracker"),
+    "robot": ("robot",),
+    "prosthesis": ("prosthesis",),
+}  # as in deploy/hosts/*.toml
+
+
+def true_offset_s(host: str) -> int:
+    """The host's monotonic clock minus this machine's: CLOCK_OFFSETS_S[host], a negative one capped
+    so that the clock stays well above zero on a freshly booted machine."""
     offset = CLOCK_OFFSETS_S[host]
     if offset < 0:
         offset = -min(-offset, int(time.clock_gettime(time.CLOCK_MONOTONIC)) - 60)
-    return ["unshare", "--time", "--monotonic", str(offset), "--fork"]
+    return offset
+
+
+def own_clock(host: str) -> list[str]:
+    """A time namespace: the host's CLOCK_MONOTONIC `true_offset_s(host)` from this machine's."""
+    return ["unshare", "--time", "--monotonic", str(true_offset_s(host)), "--fork"]
+
+
+def offset_errors_us(recording: Path) -> dict[str, dict[str, float]]:
+    """Per service, the recorder's offset estimate furthest from the true offset of the time
+    namespaces (known exactly here, as no real deployment knows it), with the bound it claimed then."""
+    from common import streams
+    from common.mcap_io import McapReader
+
+    host_of = {svc: host for host, names in SERVICES_OF.items() for svc in names}
+    worst: dict[str, dict[str, float]] = {}
+    for m in McapReader(recording).messages():
+        if not m.key.endswith("/" + streams.CLOCK_OFFSETS.name):
+            continue
+        offsets = m.decode()
+        reference = true_offset_s(host_of[offsets.reference])
+        for svc, off in offsets.offset_ns.items():
+            error_us = (off - (true_offset_s(host_of[svc]) - reference) * 1e9) / 1e3
+            bound_us = offsets.uncertainty_ns.get(svc, 0) / 1e3
+            if (
+                svc not in worst
+                or abs(error_us) - bound_us > abs(worst[svc]["error_us"]) - worst[svc]["bound_us"]
+            ):
+                worst[svc] = {"error_us": round(error_us, 1), "bound_us": round(bound_us, 1)}
+    assert worst, "the recorder recorded no clock offsets"
+    return worst
 
 
 def _check_task(result: dict[str, dict]) -> dict:
@@ -157,14 +195,22 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
         svc["counters"].get("rejected.future", 0) for r in clocks.values() for svc in r["services"].values()
     )
     assert future == 0
+    # each estimated offset within the bound it claims of the namespaces' true offset (the
+    # estimate's rounding, 1 µs, allowed for)
+    offsets = offset_errors_us(tmp_path / "clocks" / "sensing" / "recording.mcap")
+    assert set(offsets) >= {"acquisition", "arm_tracker", "hand_tracker", "robot", "prosthesis"}, offsets
+    assert all(abs(e["error_us"]) <= e["bound_us"] + 1.0 for e in offsets.values()), offsets
     # the same deployment on one clock: every host on this machine's loopback
     (tmp_path / "lo").mkdir()
     lo_latency = _check_task(deploy(tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port()))
     own, one = ns_latency["end_to_end_ms"]["p50"], lo_latency["end_to_end_ms"]["p50"]
     print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 own clocks": own,
           "one clock (loopback)": one, "comparisons skipped before an offset": skipped, "rejected as future": future,
-          "offset established after (ms)": established, "clock": ns_latency.get("clock")}, indent=1))  # fmt: skip
-    assert abs(own - one) < 1.0, (own, one)
+          "offset established after (ms)": established, "offset error vs truth (µs)": offsets,
+          "clock": ns_latency.get("clock")}, indent=1))  # fmt: skip
+    # a gross check only (an offset wrong by a host's clock would be off by minutes): the two runs'
+    # latencies differ by load and by the namespaces' veth links, not by their clocks
+    assert abs(own - one) < 20.0, (own, one)
     figures = {}
     for name, key in (("sEMG → finger", "end_to_end_ms"), ("IMU → joint", "motion_to_joint_ms"),
                       ("sEMG → prosthesis", "sEMG_to_prosthesis_ms")):  # fmt: skip
