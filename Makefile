@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
 MODELS := runs/models/gesture.json runs/models/force.json
 
-.PHONY: setup run test lint bench
+.PHONY: setup run test lint bench image deploy-test
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,6 +29,14 @@ run: setup $(MODELS)
 test: setup
 	$(BIN)/ruff check .
 	$(BIN)/pytest
+
+# the container image, from Debian packages and this project's wheels (no image registry)
+image: setup
+	PYTHON=$(BIN)/python deploy/container/build-image.sh
+
+# compose.yaml for real: image, router + one container per service, the main job, teardown (root)
+deploy-test: setup
+	$(BIN)/pytest -m containers -s tests/deploy
 
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

@@ -118,7 +118,7 @@ def cmd_netem_proxy(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from common.registry import command_modules
+    from common.run_report import add_service_reports
     from common.supervisor import run_up
 
     config = args.config or DEFAULT_SYSTEM_CONFIG
@@ -152,9 +152,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         process_faults=scenario.process if scenario else [],
     )
-    for module in command_modules().values():  # each service's own figures
-        if hasattr(module, "report"):
-            summary.update(module.report(summary))
+    add_service_reports(summary)  # each service's own figures
     if scenario is not None:
         from common.fault_scenario import check
 
@@ -180,11 +178,14 @@ def faults_toml(faults: list) -> str:
 
 
 def print_up_summary(summary: dict) -> None:
-    print(f"rig {summary['rig']}: ran {summary['duration_s']:.1f} s, files in {summary['run_dir']}")
+    where = (
+        f"files in {summary['run_dir']}" if "run_dir" in summary else f"recorded in {summary['recording']}"
+    )
+    print(f"rig {summary['rig']}: ran {summary['duration_s']:.1f} s, {where}")
     for name, s in summary["services"].items():
         c = s["counters"]
         print(
-            f"  {name:<14} {s['status']:<9} restarts {s['restarts']}  published {c.get('published', 0):>8}"
+            f"  {name:<14} {s['status']:<9} restarts {s.get('restarts', '?')}  published {c.get('published', 0):>8}"
             f"  received {c.get('received', 0):>8}  rejected {sum(v for k, v in c.items() if k.startswith('rejected')):>5}"
             f"  overruns {c.get('overruns', 0)}"
         )
@@ -215,6 +216,21 @@ def cmd_mcap_verify(args: argparse.Namespace) -> int:
                 f"  {key:<48} {st.count:>8}  seq {st.first_seq}..{st.last_seq}  lost {st.lost}  dup {st.duplicates}"
             )
     return 0 if rep.complete and rep.lost == 0 else 1
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """The `up` summary of a recorded run, from the recording alone (compose, several hosts)."""
+    from common.run_report import summary_of_recording
+
+    try:
+        summary = summary_of_recording(args.file)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print_up_summary(summary)
+    return 0
 
 
 def cmd_latency(args: argparse.Namespace) -> int:
@@ -429,6 +445,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_mcap_verify)
+
+    p = sub.add_parser("report", help="a recorded run's summary, as `up` prints it, from the recording alone")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("latency", help="per-hop and end-to-end latency of a recording")
     p.add_argument("file")

@@ -40,8 +40,14 @@ def router_config(config_file: str | None, listen: list[str], credentials: str |
     if credentials:
         for path, value in router_settings(Path(credentials), mtls).items():
             conf.insert_json5(path, json.dumps(value))
-        if acl and (rig is not None or not json.loads(conf.get_json("access_control")).get("enabled")):
-            conf.insert_json5("access_control", json.dumps(acl_config(rig or DEFAULT_RIG)))
+        # without mutual TLS no certificate names its user: the rules are made anew, bound to
+        # passwords only (the file's bind each user to its certificate too)
+        if acl and (
+            rig is not None or not mtls or not json.loads(conf.get_json("access_control")).get("enabled")
+        ):
+            conf.insert_json5(
+                "access_control", json.dumps(acl_config(rig or DEFAULT_RIG, bind_certificates=mtls))
+            )
         elif not acl:
             conf.insert_json5("access_control", json.dumps({"enabled": False}))
     elif any(e.startswith(("tls/", "quic/")) for e in json.loads(conf.get_json("listen/endpoints")) or []):

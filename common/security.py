@@ -32,7 +32,7 @@ class Role:
     asks: tuple[str, ...] = ()  # control endpoints below ctl/ it may query: "*/clock", "**"
     answers_ctl: bool = True  # serves ctl/<own name>/**
     system: bool = True  # health, log and liveliness token of its own
-    reads_everything: bool = False  # the recorder: every stream of the table, each declared by its name
+    reads_everything: bool = False  # recorder, view: every stream of the table, each declared by its name
     watches_alive: bool = False  # may see every service's liveliness token (supervisor, recorder)
 
 
@@ -44,6 +44,7 @@ ROLES: dict[str, Role] = {
     "robot": Role(),
     "prosthesis": Role(),
     "recorder": Role(asks=("*/clock",), reads_everything=True, watches_alive=True),  # offsets for latency
+    "view": Role(reads_everything=True),  # the Foxglove live view: watches, drives nothing
     "supervisor": Role(asks=("**",), answers_ctl=False, watches_alive=True),
     "ctl": Role(asks=("**",), answers_ctl=False),  # `myolink ctl`: the experimenter
 }
@@ -107,15 +108,23 @@ def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
     return rules
 
 
-def acl_config(rig: str = DEFAULT_RIG, roles: dict[str, Role] | None = None) -> dict:
-    """The zenoh `access_control` block for one rig: default deny, one subject and one policy per user."""
+def acl_config(
+    rig: str = DEFAULT_RIG, roles: dict[str, Role] | None = None, bind_certificates: bool = True
+) -> dict:
+    """The zenoh `access_control` block for one rig: default deny, one subject and one policy per
+    user. `bind_certificates` (mutual TLS): a user's subject is its name *and* a client
+    certificate with that name as CN, so one service's password with another's certificate
+    matches no subject and may do nothing."""
     roles = ROLES if roles is None else roles
     keys.check_chunk(rig)
     rules, subjects, policies = [], [], []
     for user, role in roles.items():
         mine = _rules_for(user, role, rig)
         rules += mine
-        subjects.append({"id": user, "usernames": [user]})
+        subject: dict = {"id": user, "usernames": [user]}
+        if bind_certificates:
+            subject["cert_common_names"] = [user]
+        subjects.append(subject)
         policies.append({"id": user, "rules": [r["id"] for r in mine], "subjects": [user]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}  # fmt: skip

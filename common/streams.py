@@ -18,7 +18,7 @@ from typing import Generic, TypeVar, Union
 
 import msgspec
 
-from common.keys import check_chunk
+from common.keys import check_chunk, key
 from common.messages.base import Message
 from common.messages.intent import HandIntent, JointTarget
 from common.messages.prosthesis import ProsthesisState
@@ -102,6 +102,13 @@ def lookup(name: str) -> Stream:
             return s.at(name.rpartition("/")[2]) if s.is_family else s
     known = ", ".join(s.name for s in TABLE)
     raise KeyError(f"{name!r} is not a stream of the table (common/streams.py): {known}")
+
+
+def every_key_expr(rig: str) -> list[str]:
+    """One key expression per stream of the table on `rig`, for a role that reads everything (the
+    recorder, the live view): on a secured router a declaration wider than the rules' keys, such
+    as myolink/**, matches none of them."""
+    return [key(rig, s.name) for s in TABLE]
 
 
 def written_by(role: str) -> list[Stream]:

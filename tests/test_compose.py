@@ -29,7 +29,28 @@ def test_compose_file_is_valid_and_runs_every_service_behind_the_router():
     assert services == expected
     full = config(REPO / "compose.yaml").stdout
     assert full.count("healthcheck:") == len(expected) - 2  # all but the two one-shot jobs
-    assert "deploy/Dockerfile" in full and (REPO / "deploy/Dockerfile").exists()
+    assert "image: myolink:latest" in full and (REPO / "deploy/Dockerfile").exists()
+
+
+def test_each_container_mounts_only_its_own_secrets_and_the_network_is_in_the_test_range():
+    import ipaddress
+
+    import yaml
+
+    spec = yaml.safe_load(config(REPO / "compose.yaml").stdout)
+    for name, svc in spec["services"].items():
+        volumes = {v["source"] if isinstance(v, dict) else v.split(":")[0] for v in svc.get("volumes", [])}
+        secrets = {v for v in volumes if v == "ca" or v.startswith("cred_")}
+        if name == "credentials":
+            assert "ca" in secrets  # the only one that sees the CA's key
+        elif name == "models":
+            assert not secrets  # trains offline, never joins the network
+        else:
+            assert secrets == {f"cred_{name}"}, (name, secrets)
+    for net in spec["networks"].values():
+        for pool in net["ipam"]["config"]:
+            assert ipaddress.ip_network(pool["subnet"]).subnet_of(ipaddress.ip_network("198.18.0.0/15"))
+    assert all(p.startswith("127.0.0.1:") for p in spec["services"]["router"]["ports"])
 
 
 def test_the_validator_rejects_an_unknown_key(tmp_path):

@@ -48,3 +48,18 @@ def test_every_rule_names_its_rig_and_a_token_only_its_own_name():
     assert tokens["robot"] == ["myolink/lab1/alive/robot"] and tokens["prosthesis"] == [
         "myolink/lab1/alive/prosthesis"
     ]
+
+
+def test_the_rules_bind_each_user_to_its_certificate_unless_mutual_tls_is_off(tmp_path):
+    import json
+
+    from common.router import router_config
+    from common.security import init_credentials
+
+    init_credentials(tmp_path, ["localhost"], users=["robot"], days=1)
+    for mtls in (True, False):
+        conf = router_config("deploy/zenoh/router.json5", ["tls/127.0.0.1:0"], str(tmp_path), mtls=mtls)
+        subjects = json.loads(conf.get_json("access_control"))["subjects"]
+        robot = next(s for s in subjects if s["id"] == "robot")
+        assert robot["usernames"] == ["robot"]
+        assert robot.get("cert_common_names") == (["robot"] if mtls else None), (mtls, robot)

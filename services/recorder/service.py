@@ -13,7 +13,7 @@ import time
 import msgspec
 import zenoh
 
-from common import keys, streams, viewer
+from common import streams, viewer
 from common.clock import now_ns
 from common.mcap_io import McapWriter
 from common.messages import ClockOffsets, CorruptFrame, unframe
@@ -27,12 +27,9 @@ class RecorderService(Service[RecorderConfig]):
     config_type = RecorderConfig
 
     def start(self) -> None:
-        # its own rig's keys, not myolink/**: on a secured router the recorder may read only those
-        # every stream of the table, each by its own name (on a secured router a declaration
-        # wider than the rules' keys, such as myolink/**, matches none), or what the config says
-        names = [s.name for s in streams.TABLE]
+        # every stream of its own rig, each by its name (not myolink/**), or what the config says
         self.key_exprs = (
-            [self.config.key_expr] if self.config.key_expr else [keys.key(self.bus.rig, n) for n in names]
+            [self.config.key_expr] if self.config.key_expr else streams.every_key_expr(self.bus.rig)
         )
         path = self.config.out.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.bus.rig)
         self.writer = McapWriter(
@@ -40,7 +37,7 @@ class RecorderService(Service[RecorderConfig]):
         )
         self.log.info(
             "recording %s into %s",
-            self.config.key_expr or f"{len(names)} streams of rig {self.bus.rig}",
+            self.config.key_expr or f"{len(self.key_exprs)} streams of rig {self.bus.rig}",
             path,
         )
         self._queue: collections.deque[tuple[str, bytes, int]] = collections.deque()

@@ -14,7 +14,7 @@ import collections
 
 import msgspec
 
-from common import keys, viewer
+from common import keys, streams, viewer
 from common.clock import wall_minus_monotonic_ns
 from common.messages import CorruptFrame, unframe
 from common.service import Service
@@ -44,9 +44,10 @@ class ViewService(Service[ViewConfig]):
         self._queue: collections.deque[tuple[str, bytes]] = collections.deque(maxlen=50_000)
         self._gap_ns = int(1e9 / c.max_rate_hz) if c.max_rate_hz > 0 else 0
         self._every = tuple(c.unthinned)
-        self.bus.subscribe_raw(
-            c.key_expr, lambda s: self._queue.append((str(s.key_expr), s.payload.to_bytes()))
-        )
+        for key_expr in [c.key_expr] if c.key_expr else streams.every_key_expr(self.bus.rig):
+            self.bus.subscribe_raw(
+                key_expr, lambda s: self._queue.append((str(s.key_expr), s.payload.to_bytes()))
+            )
 
     def _channel(self, topic: str, schema: viewer.ChannelSchema) -> int:
         cid = self._channels.get(topic)

@@ -203,3 +203,62 @@ def test_4_a_role_sees_no_subscriptions_but_those_to_what_it_publishes(secured):
         time.sleep(1.0)
         assert owner.matching_status.matching, "the arm tracker still knows the robot listens"
         assert not spying.matching_status.matching
+
+
+def test_the_live_view_reads_every_stream_by_name_and_writes_none(secured):
+    """The view's role: every stream of its rig, each declared by its table name (as the view
+    service does), no put on an actuator's input."""
+    from common import streams
+
+    endpoint, creds, _ = secured
+    with sessions(endpoint, creds, "view", "robot", "arm_tracker") as (view, robot, arm):
+        got: list[str] = []
+        subs = [view.declare_subscriber(k, lambda s: got.append(str(s.key_expr)))
+                for k in streams.every_key_expr(RIG)]  # fmt: skip
+        targets, _sub = collect(robot, key("arm/joint_target"))
+        time.sleep(0.5)
+        for _ in range(20):
+            robot.put(key("robot/state"), b"x")
+            arm.put(key("arm/joint_target"), b"x")
+            view.put(key("arm/joint_target"), b"x")  # refused: the view drives nothing
+        time.sleep(0.5)
+        assert key("robot/state") in got and key("arm/joint_target") in got
+        assert len(targets) == 20, len(targets)  # the arm tracker's 20, none of the view's
+        for sub in subs:
+            sub.undeclare()
+
+
+def test_a_password_with_another_users_certificate_may_do_nothing(secured):
+    """The certificate is bound to its user: the robot's password with the prosthesis's client
+    certificate (both valid) matches no subject, so the default deny applies to all it does."""
+    endpoint, creds, _ = secured
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("transport/auth/usrpwd/user", '"robot"')
+    conf.insert_json5(
+        "transport/auth/usrpwd/password", json.dumps(password_file(creds, "robot").read_text().strip())
+    )
+    crt, key_file = client_cert_files(creds, "prosthesis")
+    for path, value in (("root_ca_certificate", creds / CA_FILE), ("connect_certificate", crt),
+                        ("connect_private_key", key_file)):  # fmt: skip
+        conf.insert_json5(f"transport/link/tls/{path}", json.dumps(str(value)))
+    conf.insert_json5("transport/link/tls/enable_mtls", "true")
+    with sessions(endpoint, creds, "recorder") as (recorder,):
+        got, _sub = collect(recorder, key("robot/state"))
+        time.sleep(0.5)
+        try:
+            mixed = zenoh.open(conf)
+        except zenoh.ZError:
+            return  # refused at the door: as good
+        for _ in range(20):
+            mixed.put(key("robot/state"), b"x")  # the robot's own stream, but not the robot's certificate
+        time.sleep(0.5)
+        mixed.close()
+        assert got == []
+        with sessions(endpoint, creds, "robot") as (robot,):
+            for _ in range(20):
+                robot.put(key("robot/state"), b"x")  # the real robot: name and certificate agree
+            time.sleep(0.5)
+        assert len(got) == 20

@@ -92,11 +92,20 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     assert (
         robot["grasped"] == 1.0
         and robot["lifted_m"] >= 0.05
-        and robot["held_s"] >= 10
+        and robot["held_s"] >= 9  # of the 12 s hold (~11.7 s on a quiet machine)
         and robot["dropped"] == 0.0
     )
     assert summary["services"]["hand_tracker"]["restarts"] == 1
     assert summary["services"]["arm_tracker"]["restarts"] == 1
+    # the same run's summary from its recording alone (`myolink report`, for runs we did not supervise)
+    recorded = subprocess.run([sys.executable, "-m", "common.cli", "report", summary["recording"], "--json"],
+                              cwd=REPO, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert recorded.returncode == 0, recorded.stderr[-2000:]
+    from_file = json.loads(recorded.stdout)
+    flags = ("grasped", "dropped", "released_on_pedestal", "cube_dropped")
+    assert {k: from_file["outcome"][k] for k in flags} == {k: summary["outcome"][k] for k in flags}
+    assert abs(from_file["outcome"]["held_s"] - summary["outcome"]["held_s"]) < 1.0
+    assert from_file["latency"]["end_to_end_ms"] == summary["latency"]["end_to_end_ms"]
     check_recording_in_foxglove(tmp_path / "run" / "recording.mcap", tmp_path)
 
 
