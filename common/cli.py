@@ -188,7 +188,12 @@ def print_up_summary(summary: dict) -> None:
             f"  {name:<14} {s['status']:<9} restarts {s.get('restarts', '?')}  published {c.get('published', 0):>8}"
             f"  received {c.get('received', 0):>8}  rejected {sum(v for k, v in c.items() if k.startswith('rejected')):>5}"
             f"  overruns {c.get('overruns', 0)}"
+            + (f"  cpu {s['cpu_pct']:.0f} %" if s.get("cpu_pct") is not None else "")
         )
+    if summary.get("cpu"):
+        cpu = summary["cpu"]
+        print(f"  cpu: {cpu['total_pct']:.0f} % of one core in all ({cpu['services_pct']:.0f} % the services, "
+              f"{cpu['supervisor_pct']:.0f} % the supervisor and hub; {cpu['cores']} cores)")  # fmt: skip
     from common.registry import command_modules
 
     for module in command_modules().values():

@@ -13,6 +13,7 @@ import contextlib
 import ctypes
 import json
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -72,6 +73,54 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+CPU_SAMPLE_PERIOD_NS = 1_000_000_000
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of a live process so far (/proc/<pid>/stat), None once it is gone."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat.rpartition(")")[2].split()  # after the command name, which may hold spaces
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS_PER_S  # utime, stime
+
+
+@dataclass
+class CpuAccount:
+    """A service's CPU time over all its processes (restarts included), sampled about once a
+    second while each runs: at most the last second of each process is missed, and its shutdown
+    is not counted, so the figure is the service at work."""
+
+    done_s: float = 0.0  # processes that have ended
+    current_s: float = 0.0  # the running one, at its last sample
+    running_ns: int = 0  # wall time covered by the samples
+    _last_sample_ns: int = 0
+
+    def started(self, now: int) -> None:
+        self.done_s += self.current_s
+        self.current_s = 0.0
+        self._last_sample_ns = now
+
+    def sample(self, pid: int, now: int, force: bool = False) -> None:
+        if not force and now - self._last_sample_ns < CPU_SAMPLE_PERIOD_NS:
+            return
+        cpu = cpu_seconds(pid)
+        if cpu is not None:
+            self.current_s = cpu
+            self.running_ns += now - self._last_sample_ns
+            self._last_sample_ns = now
+
+    @property
+    def total_s(self) -> float:
+        return self.done_s + self.current_s
+
+    def pct(self) -> float | None:
+        """% of one core while it ran; None before a second of samples."""
+        return round(100.0 * self.total_s / (self.running_ns / 1e9), 1) if self.running_ns > 0.5e9 else None
+
+
 @dataclass
 class Child:
     name: str
@@ -83,6 +132,7 @@ class Child:
     alive: bool = False  # liveliness token present
     next_start_ns: int = 0
     log_file: IO | None = None
+    cpu: CpuAccount = field(default_factory=CpuAccount)
 
 
 class Supervisor:
@@ -161,6 +211,7 @@ class Supervisor:
         child.proc = subprocess.Popen(
             child.argv, stdout=child.log_file, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent
         )
+        child.cpu.started(now_ns())
         self.event("started", child.name, pid=child.proc.pid, restarts=child.restarts)
 
     def _wait_alive(self, child: Child) -> None:
@@ -200,6 +251,8 @@ class Supervisor:
     def poll(self) -> None:
         now = now_ns()
         for child in self.children.values():
+            if child.proc is not None:
+                child.cpu.sample(child.proc.pid, now)
             self._reap(child, now)
             if (
                 child.proc is None
@@ -268,6 +321,7 @@ class Supervisor:
         if proc is None:
             return
         if proc.poll() is None:
+            child.cpu.sample(proc.pid, now_ns(), force=True)  # the service at work, not its shutdown
             with contextlib.suppress(ProcessLookupError):
                 os.kill(proc.pid, signal.SIGCONT)  # a frozen child cannot handle SIGTERM
                 proc.terminate()
@@ -293,6 +347,8 @@ class Supervisor:
                 "status": h.status if h else "unknown",
                 "counters": h.counters if h else {},
                 "gauges": {k: round(v, 3) for k, v in (h.gauges if h else {}).items()},
+                "cpu_pct": c.cpu.pct(),
+                "cpu_s": round(c.cpu.total_s, 2),
             }
         out = section(self.tree, "recorder", RecorderOut).out if "recorder" in self.children else ""
         recording = Path(out) if out else None
@@ -302,7 +358,21 @@ class Supervisor:
             "duration_s": round((now_ns() - self.start_ns) / 1e9, 3),
             "recording": str(recording) if recording is not None and recording.exists() else None,
             "services": services,
+            "cpu": self.cpu_summary(),
             "events": self.events,
+        }
+
+    def cpu_summary(self) -> dict[str, Any]:
+        """The whole system's CPU in % of one core over the run: the services, and this process
+        (the supervisor, and on one machine the loopback hub every message goes through)."""
+        wall_s = (now_ns() - self.start_ns) / 1e9
+        own = resource.getrusage(resource.RUSAGE_SELF)
+        services_s = sum(c.cpu.total_s for c in self.children.values())
+        return {
+            "total_pct": round(100.0 * (services_s + own.ru_utime + own.ru_stime) / wall_s, 1),
+            "services_pct": round(100.0 * services_s / wall_s, 1),
+            "supervisor_pct": round(100.0 * (own.ru_utime + own.ru_stime) / wall_s, 1),
+            "cores": os.cpu_count(),
         }
 
 
