@@ -91,7 +91,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         extra += ["--config", args.config]
     if args.services:
         extra += ["--services", args.services]
-    result = run_study(args.sweep, args.duration, Path(args.out), extra, progress=not args.no_progress)
+    result = run_study(args.sweep, args.duration, Path(args.out), extra, progress=not args.no_progress,
+                       repeat=args.repeat, grid=args.grid, jobs=args.jobs, seed0=args.seed)  # fmt: skip
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -496,6 +497,15 @@ def build_parser() -> argparse.ArgumentParser:
         "latency", help="e.g. --sweep fault.hand/intent.delay_ms=0,100,200,300 or acquisition.block_size=5,20"
     )
     p.add_argument("--sweep", required=True, metavar="PARAM=V1,V2,...")
+    p.add_argument(
+        "--grid", metavar="PARAM=V1,V2,...", help="a second parameter: every pair of values is a cell"
+    )
+    p.add_argument(
+        "--repeat", type=int, default=1, help="runs per cell, seeds SEED, SEED+1, ... (95 %% CIs from 2)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="the first seed")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="runs at once (each a whole system: on 2 cores keep 1 for latency figures)")  # fmt: skip
     p.add_argument("--duration", type=float, default=60.0, help="seconds per run (the scenario takes ~66 s)")
     p.add_argument("--out", default="runs/study", help="folder for the runs, study.json, study.md, study.png")
     p.add_argument("--config", "-c", help="system config (default: the built-in embedded system)")

@@ -1,17 +1,26 @@
-"""`myolink study latency`: run the whole system once per value of a swept parameter and compare.
+"""`myolink study latency`: run the whole system per value of a swept parameter, repeated over
+seeds, and compare with confidence intervals.
 
 A sweep is `PARAM=V1,V2,...`. PARAM is a config path (`acquisition.block_size`,
-`bus.lowlatency`) or an injected fault, `fault.<stream>.<field>` (`fault.hand/intent.delay_ms`).
-Every run is a separate `myolink up --json` (fresh processes, its own run folder and recording);
-the study writes a JSON and a Markdown table and PNG plots: task outcome and force error against
-the value, the actuation-latency distributions, and the per-hop breakdown.
+`bus.lowlatency`) or an injected fault, `fault.<stream>.<field>` (`fault.hand/intent.delay_ms`);
+`--grid` crosses it with a second one (delay × jitter). Each cell runs `--repeat N` times, seed k
+setting both the synthetic operator's and the fault injector's random streams. Every run is a
+separate `myolink up --json` (fresh processes, its own rig, hub, run folder and recording), and
+leaves `row.json` in its folder: a study started again skips the runs it finds done. The study
+writes a JSON, a Markdown table (mean ± 95 % CI per cell, Student's t over the seeds) and a PNG:
+outcome and force error against the value (the 100–125 ms optimal-delay band of Farrell & Weir
+2007 marked on delay sweeps), the pooled actuation-latency distributions, the per-hop breakdown.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,11 +49,26 @@ def run_args(param: str, value: str) -> list[str]:
     return ["--set", f"{param}={value}"]
 
 
-def _row(value: str, summary: dict, recording_latency: dict) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Trial:
+    """One run of a study: the swept value, the grid's value (if any) and the seed."""
+
+    value: str
+    grid_value: str | None
+    seed: int
+
+    def folder(self, param: str, grid_param: str | None) -> str:
+        name = f"{param}={self.value}" + (f",{grid_param}={self.grid_value}" if grid_param else "")
+        return "run-" + re.sub(r"[^A-Za-z0-9._=,-]+", "_", name) + f"-seed{self.seed}"
+
+
+def _row(trial: Trial, summary: dict, recording_latency: dict) -> dict[str, Any]:
     lat = summary.get("latency", {})
     act = recording_latency.get("actuation_ms", {})
     return {
-        "value": value,
+        "value": trial.value,
+        "grid_value": trial.grid_value,
+        "seed": trial.seed,
         "outcome": summary.get("outcome", {}),
         "force_rmse_n": summary.get("force", {}).get("rmse_n"),
         "joint_rmse_deg": summary.get("tracking", {}).get("joint_rmse_deg", {}).get("mean"),
@@ -55,26 +79,89 @@ def _row(value: str, summary: dict, recording_latency: dict) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def run_study(sweep: str, duration_s: float, out: Path, extra: list[str], progress: bool = True) -> dict:
-    from tqdm import tqdm
+# what each cell of a study reports, mean and 95 % CI over its seeds: name → value of one run
+METRICS: dict[str, Callable[[dict], float | None]] = {
+    "grasped": lambda r: float(r["outcome"]["grasped"]) if "grasped" in r["outcome"] else None,
+    "held_s": lambda r: r["outcome"].get("held_s"),
+    "force_rmse_n": lambda r: r["force_rmse_n"],
+    "joint_rmse_deg": lambda r: r["joint_rmse_deg"],
+    "sEMG_to_finger_p50_ms": lambda r: r["latency_ms"].get("sEMG → finger actuation", {}).get("p50"),
+    "IMU_to_joint_p50_ms": lambda r: r["latency_ms"].get("IMU → arm joint actuation", {}).get("p50"),
+}
 
+
+def mean_ci(values: list[float]) -> dict[str, Any]:
+    """Mean and the half-width of its 95 % confidence interval (Student's t over the runs; None
+    with fewer than two)."""
+    import numpy as np
+    from scipy import stats
+
+    a = np.asarray([v for v in values if v is not None], dtype=float)
+    if a.size == 0:
+        return {"mean": None, "ci95": None, "n": 0}
+    ci = float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else None
+    return {"mean": round(float(a.mean()), 4), "ci95": None if ci is None else round(ci, 4), "n": int(a.size)}
+
+
+def _run_one(trial: Trial, param: str, grid_param: str | None, duration_s: float, out: Path,
+             extra: list[str], rig: str) -> tuple[dict, dict]:  # fmt: skip
+    """One `myolink up` (or the files of a finished one: a study is resumable)."""
     from common.latency import analyse
 
+    run_dir = out / trial.folder(param, grid_param)
+    row_file, samples_file = run_dir / "row.json", run_dir / "samples.json"
+    if row_file.exists() and samples_file.exists():
+        return json.loads(row_file.read_text()), json.loads(samples_file.read_text())
+    cell_args = run_args(param, trial.value) + (run_args(grid_param, trial.grid_value) if grid_param else [])
+    seeds = ["--set", f"acquisition.synthetic.seed={trial.seed}", "--set", f"bus.fault_seed={trial.seed}"]
+    argv = [sys.executable, "-m", "common.cli", "up", "--json", "--no-progress", "--duration", str(duration_s),
+            "--rig", rig, "--set", f'up.run_dir="{run_dir}"', *seeds, *cell_args, *extra]  # fmt: skip
+    done = subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=duration_s + 180)
+    if not done.stdout.strip():
+        raise UserError(f"run {run_dir.name} failed: {done.stderr.strip()[-800:]}")
+    summary = json.loads(done.stdout)
+    latency = analyse(summary["recording"]) if summary.get("recording") else {}
+    samples = latency.pop("_actuation_samples", {})
+    row = _row(trial, summary, latency)
+    samples_file.write_text(json.dumps({k: list(v) for k, v in samples.items()}))
+    row_file.write_text(json.dumps(row))  # last: its presence marks the run as done
+    return row, samples
+
+
+def run_study(sweep: str, duration_s: float, out: Path, extra: list[str], progress: bool = True,
+              repeat: int = 1, grid: str | None = None, jobs: int = 1, seed0: int = 0) -> dict:  # fmt: skip
+    """Every value of `sweep` (× every value of `grid`) with `repeat` seeds, each a fresh system;
+    a run already in `out` is read back, not redone. `jobs` runs at once (each its own rig and hub)."""
+    from tqdm import tqdm
+
     param, values = parse_sweep(sweep)
+    grid_param, grid_values = parse_sweep(grid) if grid else (None, [None])
+    if repeat < 1 or jobs < 1:
+        raise UserError("--repeat and --jobs must be at least 1")
     out.mkdir(parents=True, exist_ok=True)
-    rows, samples = [], {}
-    for value in tqdm(values, desc=f"study {param}", unit="run", disable=not progress):
-        run_dir = out / f"run-{len(rows)}"
-        argv = [sys.executable, "-m", "common.cli", "up", "--json", "--no-progress", "--duration", str(duration_s),
-                "--set", f'up.run_dir="{run_dir}"', *run_args(param, value), *extra]  # fmt: skip
-        done = subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=duration_s + 180)
-        if not done.stdout.strip():
-            raise UserError(f"run {param}={value} failed: {done.stderr.strip()[-800:]}")
-        summary = json.loads(done.stdout)
-        latency = analyse(summary["recording"]) if summary.get("recording") else {}
-        samples[value] = latency.pop("_actuation_samples", {})
-        rows.append(_row(value, summary, latency))
-    result = {"param": param, "values": values, "duration_s": duration_s, "runs": rows}
+    trials = [Trial(v, g, seed0 + k) for v in values for g in grid_values for k in range(repeat)]
+    results: dict[Trial, tuple[dict, dict]] = {}
+    with ThreadPoolExecutor(max_workers=jobs) as pool, tqdm(total=len(trials), desc=f"study {param}", unit="run",
+                                                             disable=not progress) as bar:  # fmt: skip
+        futures = {pool.submit(_run_one, t, param, grid_param, duration_s, out, extra, f"study{i}"): t
+                   for i, t in enumerate(trials)}  # fmt: skip
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            bar.update()
+    rows = [results[t][0] for t in trials]
+    cells = []
+    for v in values:
+        for g in grid_values:
+            mine = [r for r in rows if r["value"] == v and r["grid_value"] == g]
+            cells.append({"value": v, "grid_value": g,
+                          "metrics": {name: mean_ci([get(r) for r in mine]) for name, get in METRICS.items()}})  # fmt: skip
+    samples: dict[str, dict[str, list[float]]] = {}  # per value, pooled over seeds and grid
+    for t in trials:
+        for name, xs in results[t][1].items():
+            samples.setdefault(t.value, {}).setdefault(name, []).extend(xs)
+    result = {"param": param, "values": values, "grid": {"param": grid_param, "values": grid_values} if grid else None,
+              "repeat": repeat, "seeds": list(range(seed0, seed0 + repeat)), "duration_s": duration_s,
+              "cells": cells, "runs": rows}  # fmt: skip
     (out / "study.json").write_text(json.dumps(result, indent=2))
     (out / "study.md").write_text(markdown(result))
     result["plots"] = plot(result, samples, out)
@@ -82,18 +169,34 @@ def run_study(sweep: str, duration_s: float, out: Path, extra: list[str], progre
     return result
 
 
+def _pm(m: dict, digits: int = 1) -> str:
+    if m["mean"] is None:
+        return "–"
+    return f"{m['mean']:.{digits}f}" + (f" ± {m['ci95']:.{digits}f}" if m["ci95"] is not None else "")
+
+
 def markdown(result: dict) -> str:
-    lines = [f"# Study: {result['param']} ({result['duration_s']:.0f} s per run)", "",
-             "| value | grasped | held s | dropped | force RMSE N | sEMG→finger p50 / p99 ms | IMU→joint p50 ms |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
-    for r in result["runs"]:
-        o, lat = r["outcome"], r["latency_ms"]
-        e2e, imu = lat.get("sEMG → finger actuation", {}), lat.get("IMU → arm joint actuation", {})
-        force = f"{r['force_rmse_n']:.2f}" if r["force_rmse_n"] is not None else "–"
-        lines.append(f"| {r['value']} | {o.get('grasped', '–')} | {o.get('held_s', 0):.1f} | {o.get('dropped', '–')} | "
-                     f"{force} | {e2e.get('p50', float('nan')):.1f} / {e2e.get('p99', float('nan')):.1f} | "
-                     f"{imu.get('p50', float('nan')):.1f} |")  # fmt: skip
+    grid = result["grid"]
+    lines = [f"# Study: {result['param']}" + (f" × {grid['param']}" if grid else "")
+             + f" ({result['duration_s']:.0f} s per run, {result['repeat']} seed(s) per cell; mean ± 95 % CI)", "",
+             "| value |" + (" grid |" if grid else "") + " runs | grasped | held s | force RMSE N | sEMG→finger p50 ms | IMU→joint p50 ms |",
+             "|---|" + ("---|" if grid else "") + "---|---|---|---|---|---|"]  # fmt: skip
+    for c in result["cells"]:
+        m = c["metrics"]
+        lines.append(f"| {c['value']} |" + (f" {c['grid_value']} |" if grid else "")
+                     + f" {m['held_s']['n']} | {_pm(m['grasped'], 2)} | {_pm(m['held_s'])} | {_pm(m['force_rmse_n'], 2)} | "
+                     f"{_pm(m['sEMG_to_finger_p50_ms'])} | {_pm(m['IMU_to_joint_p50_ms'])} |")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+DELAY_BAND_MS = (100.0, 125.0)  # Farrell & Weir 2007: performance flat up to this optimal controller delay
+
+
+def _numeric(values: list[str]) -> list[float] | None:
+    try:
+        return [float(v) for v in values]
+    except ValueError:
+        return None
 
 
 def plot(result: dict, samples: dict, out: Path) -> list[str]:
@@ -102,39 +205,55 @@ def plot(result: dict, samples: dict, out: Path) -> list[str]:
     from common.plots import figure, save
 
     values = result["values"]
-    x = np.arange(len(values))
-    runs = result["runs"]
+    numeric = _numeric(values)
+    x = np.array(numeric) if numeric is not None else np.arange(len(values), dtype=float)
+    grid = result["grid"]
     fig, axes = figure(1, 3, size=(15, 4))
     ax = axes[0][0]
-    ax.bar(x - 0.2, [r["outcome"].get("held_s", 0.0) for r in runs], 0.4, label="held (s)")
     ax2 = ax.twinx()
-    ax2.plot(x, [r["force_rmse_n"] if r["force_rmse_n"] is not None else np.nan for r in runs], "o-",
-             color="tab:red", label="force RMSE (N)")  # fmt: skip
+    for g in grid["values"] if grid else [None]:
+        cells = [c for c in result["cells"] if c["grid_value"] == g]
+        suffix = f" ({grid['param']}={g})" if grid else ""
+        for axis, name, style, label in (
+            (ax, "held_s", "o-", "held (s)"),
+            (ax2, "force_rmse_n", "s--", "force RMSE (N)"),
+        ):
+            means = [c["metrics"][name]["mean"] for c in cells]
+            errs = [c["metrics"][name]["ci95"] or 0.0 for c in cells]
+            axis.errorbar(x, [np.nan if m is None else m for m in means], yerr=errs, fmt=style, capsize=3,
+                          label=label + suffix)  # fmt: skip
+    if numeric is not None and "delay_ms" in result["param"]:
+        ax.axvspan(*DELAY_BAND_MS, color="tab:green", alpha=0.15, label="optimal delay, Farrell & Weir 2007")
     ax.set_xticks(x, values)
     ax.set_xlabel(result["param"])
     ax.set_ylabel("object held (s)")
-    ax2.set_ylabel("grasp force RMSE (N)", color="tab:red")
-    ax.set_title("task outcome")
+    ax2.set_ylabel("grasp force RMSE (N)")
+    ax.set_title(f"task outcome (mean ± 95 % CI, {result['repeat']} seed(s))")
+    lines = ax.get_legend_handles_labels(), ax2.get_legend_handles_labels()
+    ax.legend(lines[0][0] + lines[1][0], lines[0][1] + lines[1][1], fontsize=7)
     ax = axes[0][1]
     name = "sEMG → finger actuation"
     data = [samples.get(v, {}).get(name, []) or [np.nan] for v in values]
     ax.boxplot(data, showfliers=False)
-    ax.set_xticks(x + 1, values)
-    ax.set_title(f"{name} (ms)")
+    ax.set_xticks(np.arange(len(values)) + 1, values)
+    ax.set_title(f"{name} (ms), all seeds")
     ax.set_xlabel(result["param"])
     ax = axes[0][2]
     bottom = np.zeros(len(values))
     segments = ((1, "transport_ms", "acquisition → hand_tracker"), (1, "processing_ms", "hand_tracker"),
                 (2, "transport_ms", "hand_tracker → robot"))  # fmt: skip
+    pos = np.arange(len(values))
     for hop_i, part, label in segments:
         vals = []
-        for r in runs:
-            hops = r["per_hop_ms"].get("robot/state", [])
-            st = hops[hop_i].get(part, {}) if len(hops) > hop_i else {}
-            vals.append(st.get("p50", 0.0))
-        ax.bar(x, vals, 0.6, bottom=bottom, label=label)
+        for v in values:
+            p50s = []
+            for r in (r for r in result["runs"] if r["value"] == v):
+                hops = r["per_hop_ms"].get("robot/state", [])
+                p50s.append(hops[hop_i].get(part, {}).get("p50", 0.0) if len(hops) > hop_i else 0.0)
+            vals.append(float(np.mean(p50s)) if p50s else 0.0)
+        ax.bar(pos, vals, 0.6, bottom=bottom, label=label)
         bottom += np.array(vals)
-    ax.set_xticks(x, values)
-    ax.set_title("sEMG → robot per hop, p50 (ms)")
+    ax.set_xticks(pos, values)
+    ax.set_title("sEMG → robot per hop, p50 (ms), mean over runs")
     ax.legend(fontsize=8)
     return [str(save(fig, out / "study.png"))]
