@@ -268,6 +268,23 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_router(args: argparse.Namespace) -> int:
+    from common.bench.router import run_router_bench
+
+    result = run_router_bench(args.rate, args.seconds, args.pairs)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for w in result["windows"]:
+            print(
+                f"audit {'on ' if w['audit'] else 'off'}  {w['sent_per_s']} msg/s  router CPU {w['router_cpu_pct']:.1f} %"
+            )
+        med = result["router_cpu_pct_median"]
+        print(f"median router CPU: {med['plain']:.1f} % plain, {med['audit']:.1f} % with --audit "
+              f"(× {result['ratio_audit_vs_plain']})")  # fmt: skip
+    return 0
+
+
 def cmd_bench_loop(args: argparse.Namespace) -> int:
     from common.bench.loop import run_loop_bench
 
@@ -321,7 +338,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     )
     if args.duration:
         stop_after(args.duration)
-    run_router(conf)
+    run_router(conf, audit_period_s=args.audit_period if args.audit else 0.0)
     return 0
 
 
@@ -470,6 +487,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)
+    p = cli.bench.add_parser("router", help="the secured router's CPU with and without --audit")
+    p.add_argument("--rate", type=float, default=1600.0, help="messages per second through the router")
+    p.add_argument("--seconds", type=float, default=10.0, help="per window")
+    p.add_argument("--pairs", type=int, default=2, help="plain/audit windows, alternated")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_router)
     p = cli.bench.add_parser(
         "loop", help="this machine's floor for a fixed-rate loop (overruns, wake-up lateness)"
     )
@@ -539,6 +562,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=float, default=0.0)
     p.add_argument("--log-level", default="INFO")
+    p.add_argument("--audit", action="store_true",
+                   help="log access-control denials and failed logins (rate-limited; costs router CPU)")  # fmt: skip
+    p.add_argument(
+        "--audit-period", type=float, default=10.0, help="seconds between a refusal's repeat counts"
+    )
     p.set_defaults(func=cmd_router)
 
     sec = group("security", "credentials and access control")

@@ -55,16 +55,27 @@ def router_config(config_file: str | None, listen: list[str], credentials: str |
     return conf
 
 
-def run_router(conf: zenoh.Config, stop: threading.Event | None = None) -> None:
+def run_router(conf: zenoh.Config, stop: threading.Event | None = None, audit_period_s: float = 0.0) -> None:
+    """Until SIGTERM/SIGINT (or `stop`). `audit_period_s` > 0: log denials and failed logins
+    (common/router_audit.py), each kind's count every that many seconds."""
     stop = stop or threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
+    audit = None
+    if audit_period_s > 0:
+        from common.router_audit import RouterAudit
+
+        audit = RouterAudit(audit_period_s)
+        audit.start()
     try:
         session = zenoh.open(conf)
     except zenoh.ZError as e:
         raise UserError(f"router cannot start: {e}") from None
     try:
-        log.info("router %s listening on %s", session.zid(), json.loads(conf.get_json("listen/endpoints")))
+        log.info("router %s listening on %s%s", session.zid(), json.loads(conf.get_json("listen/endpoints")),
+                 " (audit: denials and failed logins logged)" if audit else "")  # fmt: skip
         stop.wait()
     finally:
         session.close()
+        if audit is not None:
+            audit.stop()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import re
 import subprocess
 import sys
 import time
@@ -16,7 +17,7 @@ import zenoh
 
 from common.security import CA_FILE, client_cert_files, init_credentials, password_file
 from common.supervisor import free_loopback_port
-from tests.procs import REPO, stop
+from tests.procs import REPO, stop, wait_until
 
 pytestmark = pytest.mark.integration
 RIG = "sec"
@@ -262,3 +263,37 @@ def test_a_password_with_another_users_certificate_may_do_nothing(secured):
                 robot.put(key("robot/state"), b"x")  # the real robot: name and certificate agree
             time.sleep(0.5)
         assert len(got) == 20
+
+
+def test_6_with_audit_the_router_logs_each_denial_and_failed_login_once_then_counts(secured, tmp_path):
+    """`myolink router --audit`: the first denial of a kind is logged with who, what and where,
+    its repeats as a count; failed logins too; allowed traffic not at all."""
+    _, creds, _ = secured
+    port = free_loopback_port()
+    endpoint = f"tls/127.0.0.1:{port}"
+    log = tmp_path / "router.log"
+    proc = subprocess.Popen([sys.executable, "-m", "common.cli", "router", "--config", "deploy/zenoh/router.json5",
+                             "--credentials", str(creds), "--listen", endpoint, "--rig", RIG, "--audit",
+                             "--audit-period", "1"],
+                            cwd=REPO, stdout=open(log, "wb"), stderr=subprocess.STDOUT)  # noqa: SIM115  # fmt: skip
+    try:
+        wait_until(lambda: "listening on" in log.read_text(), 20, "audited router up")
+        with sessions(endpoint, creds, "prosthesis") as (intruder,):
+            for _ in range(20):
+                intruder.put(key("hand/intent"), b"x")  # denied: not the prosthesis's stream
+                intruder.put(key("prosthesis/state"), b"x")  # allowed
+            time.sleep(0.3)
+        for _ in range(3):
+            with pytest.raises(zenoh.ZError):
+                raw(endpoint, creds, "robot", password="guess").close()
+        time.sleep(1.5)
+    finally:
+        stop(proc)
+    text = log.read_text()
+    denial = f"ACL denied prosthesis Put (ingress) on {key('hand/intent')}"
+    assert text.count(denial + "\n") == 1, text  # once in full ...
+    repeats = [int(n) for n in re.findall(re.escape(denial) + r": (\d+) more", text)]
+    assert sum(repeats) == 19, text  # ... then counted
+    assert "failed login: Invalid password" in text
+    assert "prosthesis/state" not in text  # allowed traffic leaves no trace
+    assert "TRACE" not in text and "DEBUG" not in text
