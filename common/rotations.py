@@ -103,6 +103,35 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
+def exp_so3_many(W: np.ndarray) -> np.ndarray:
+    """exp_so3 of each row of an (n, 3) array: (n, 3, 3), one numpy pass (Rodrigues)."""
+    W = np.asarray(W, dtype=float)
+    angle = np.linalg.norm(W, axis=1)
+    safe = np.where(angle < 1e-12, 1.0, angle)
+    k = W / safe[:, None]
+    K = np.zeros((len(W), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
+    out = np.eye(3) + s * K + c * (K @ K)
+    out[angle < 1e-12] = np.eye(3)
+    return out
+
+
+def log_so3_many(R: np.ndarray) -> np.ndarray:
+    """log_so3 of each of (n, 3, 3) rotations: (n, 3); rows near 0 or π as log_so3 does them."""
+    R = np.asarray(R, dtype=float)
+    cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    w = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    regular = (angle >= 1e-9) & (np.pi - angle >= 1e-6)
+    out = np.empty_like(w)
+    out[regular] = w[regular] * (angle[regular] / (2.0 * np.sin(angle[regular])))[:, None]
+    for i in np.flatnonzero(~regular):
+        out[i] = log_so3(R[i])
+    return out
+
+
 def angle_between(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """Geodesic distance in radians."""
     return float(np.linalg.norm(log_so3(Ra.T @ Rb)))

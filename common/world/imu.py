@@ -11,7 +11,7 @@ import msgspec
 import numpy as np
 
 from common.arm_model import SEGMENTS
-from common.rotations import exp_so3, log_so3, random_rotation, rz
+from common.rotations import exp_so3_many, log_so3_many, random_rotation
 
 GRAVITY = np.array([0.0, 0.0, 9.81])
 
@@ -33,31 +33,38 @@ class ImuArray:
         self.rng = rng
         self.mounts = {s: (random_rotation(rng) if cfg.random_mount else np.eye(3)) for s in SEGMENTS}
         rate = np.deg2rad(cfg.heading_drift_deg_per_min) / 60.0
-        self._drift_rate = {s: rate * rng.choice([-1.0, 1.0]) for s in SEGMENTS}
-        self._walk = dict.fromkeys(SEGMENTS, 0.0)
-        self._bias = {s: rng.normal(0, cfg.gyro_bias_rad_s, 3) for s in SEGMENTS}
-        self._prev: dict[str, np.ndarray] = {}
+        drift_rate = {s: rate * rng.choice([-1.0, 1.0]) for s in SEGMENTS}
+        bias = {s: rng.normal(0, cfg.gyro_bias_rad_s, 3) for s in SEGMENTS}
+        # the segments side by side, in SEGMENTS order, for one numpy pass per frame
+        self._mounts_t = np.stack([self.mounts[s].T for s in SEGMENTS])
+        self._drift_rate = np.array([drift_rate[s] for s in SEGMENTS])
+        self._bias = np.stack([bias[s] for s in SEGMENTS])
+        self._walk = np.zeros(len(SEGMENTS))
+        self._prev: np.ndarray | None = None
 
     def measure(
         self, t_s: float, links: dict[str, np.ndarray]
     ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(orientation matrix, gyro rad/s in sensor frame, acc m/s² in sensor frame) per segment."""
         cfg = self.cfg
-        dt = 1.0 / cfg.rate_hz
-        out = {}
-        for s in SEGMENTS:
-            true_sensor = links[s] @ self.mounts[s].T
-            self._walk[s] += np.deg2rad(cfg.heading_walk_deg) * self.rng.standard_normal()
-            heading = self._drift_rate[s] * t_s + self._walk[s]
-            noise = exp_so3(np.deg2rad(cfg.orientation_noise_deg) * self.rng.standard_normal(3))
-            measured = rz(heading) @ true_sensor @ noise
-            prev = self._prev.get(s, true_sensor)
-            gyro = (
-                log_so3(prev.T @ true_sensor) / dt
-                + self._bias[s]
-                + cfg.gyro_noise_rad_s * self.rng.standard_normal(3)
-            )
-            self._prev[s] = true_sensor
-            acc = true_sensor.T @ GRAVITY + cfg.acc_noise_m_s2 * self.rng.standard_normal(3)
-            out[s] = (measured, gyro, acc)
-        return out
+        # per segment, in this order: heading walk (1), orientation noise (3), gyro (3), acc (3)
+        # (one draw for all: the same numbers as drawing them one segment at a time)
+        draws = self.rng.standard_normal((len(SEGMENTS), 10))
+        true_sensor = np.stack([links[s] for s in SEGMENTS]) @ self._mounts_t
+        self._walk += np.deg2rad(cfg.heading_walk_deg) * draws[:, 0]
+        heading = self._drift_rate * t_s + self._walk
+        c, s = np.cos(heading), np.sin(heading)
+        heading_rot = np.zeros((len(SEGMENTS), 3, 3))
+        heading_rot[:, 0, 0], heading_rot[:, 0, 1], heading_rot[:, 1, 0], heading_rot[:, 1, 1] = c, -s, s, c
+        heading_rot[:, 2, 2] = 1.0
+        noise = exp_so3_many(np.deg2rad(cfg.orientation_noise_deg) * draws[:, 1:4])
+        measured = heading_rot @ true_sensor @ noise
+        prev = true_sensor if self._prev is None else self._prev
+        gyro = (
+            log_so3_many(np.transpose(prev, (0, 2, 1)) @ true_sensor) * cfg.rate_hz
+            + self._bias
+            + cfg.gyro_noise_rad_s * draws[:, 4:7]
+        )
+        self._prev = true_sensor
+        acc = np.transpose(true_sensor, (0, 2, 1)) @ GRAVITY + cfg.acc_noise_m_s2 * draws[:, 7:10]
+        return {seg: (measured[i], gyro[i], acc[i]) for i, seg in enumerate(SEGMENTS)}
