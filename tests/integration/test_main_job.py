@@ -92,7 +92,7 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     assert (
         robot["grasped"] == 1.0
         and robot["lifted_m"] >= 0.05
-        and robot["held_s"] >= 9  # of the 12 s hold (~11.7 s on a quiet machine)
+        and robot["held_s"] >= 9  # of ~20 s lifted; a loaded machine drops simulation steps, counts less
         and robot["dropped"] == 0.0
     )
     assert summary["services"]["hand_tracker"]["restarts"] == 1

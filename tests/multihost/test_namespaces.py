@@ -154,7 +154,7 @@ def offset_errors_us(recording: Path) -> dict[str, dict[str, float]]:
 
 def _check_task(result: dict[str, dict]) -> dict:
     outcome = result["robot"]["outcome"]
-    # held: of the 12 s hold (~11.7 s on a quiet machine, less on a loaded one)
+    # held: of ~20 s lifted (lift 8 s + hold 12 s); a loaded machine drops simulation steps and counts less
     assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 9.0, outcome
     assert not outcome["dropped"], outcome
     report = result["sensing"]  # the recorder's host reports tracking and latency from its recording
