@@ -63,8 +63,15 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> No
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 10) -> int:
+    """SIGTERM and its exit code; one that outlives `timeout_s` is SIGKILLed (never left running
+    after the test) and fails it."""
     proc.terminate()
-    return proc.wait(timeout_s)
+    try:
+        return proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise AssertionError(f"pid {proc.pid} ignored SIGTERM for {timeout_s} s: killed") from None
 
 
 def read_events(path: Path) -> list[dict]:
