@@ -126,6 +126,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     overrides = overrides_from(args)
     if args.services:
         overrides.append("up.services=" + json.dumps(args.services.split(",")))
+    if args.no_floor:
+        overrides.append("up.floor_s=0")
     scenario = None
     faults = []
     if args.scenario:
@@ -193,6 +195,10 @@ def print_up_summary(summary: dict) -> None:
     for module in command_modules().values():
         for line in module.summary_lines(summary) if hasattr(module, "summary_lines") else []:
             print(line)
+    if summary.get("loop_floor"):
+        f = summary["loop_floor"]
+        print(f"  loop floor (bench loop, {f['seconds']:.0f} s before the start): overruns "
+              f"{f['overrun_rate'] * 100:.2f} % of {f['ticks']} ticks")  # fmt: skip
     if summary.get("recording"):
         print(f"  recording: {summary['recording']}  (myolink latency {summary['recording']})")
     for name, e in summary.get("expectations", {}).items():
@@ -413,6 +419,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--events", default="", help="append supervisor events to this JSONL file as they happen")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--no-floor",
+        action="store_true",
+        help="skip the 5 s loop bench (this machine's overrun floor) before the services start",
+    )
     p.add_argument(
         "--fault",
         action="append",

@@ -96,6 +96,7 @@ class Runner:
     def health(self, status: str | None = None) -> Health:
         svc = self.service
         counters = svc.bus.counters.snapshot()
+        counters["ticks"] = self.loop.tick  # the overruns' base (skipped ticks included)
         counters["overruns"] = self.loop.overruns
         counters["overruns_work"] = self.loop.overruns_work
         work_p50, work_p99 = self.loop.work_us(50, 99)

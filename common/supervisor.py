@@ -50,6 +50,10 @@ class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     backoff_max_s: float = 8.0
     stop_timeout_s: float = 5.0
     start_timeout_s: float = 10.0  # each child must show its liveliness token before the next starts
+    # before any service starts: this machine's floor for a 1 kHz loop (`myolink bench loop`), so
+    # the robot's overrun rate is judged against the floor of the same run; 0 skips it
+    floor_s: float = 5.0
+    floor_work_us: float = 130.0  # busy work per tick, about the robot's step
 
 
 class RecorderOut(msgspec.Struct):
@@ -323,6 +327,12 @@ def run_up(
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    up = section(tree, "up", UpConfig)
+    floor = None
+    if up.floor_s > 0:  # while nothing of ours runs yet
+        from common.bench.loop import run_loop_bench
+
+        floor = run_loop_bench(1000.0, up.floor_work_us, up.floor_s)
     with Supervisor(tree, config_path, overrides, events_path=events_path) as sup:
         bar = tqdm(
             total=duration_s or None,
@@ -356,4 +366,4 @@ def run_up(
             time.sleep(0.01)
         bar.close()
         sup.shutdown()
-        return sup.summary()
+        return {**sup.summary(), "loop_floor": floor}

@@ -4,6 +4,9 @@ import os
 
 # headless rendering: MuJoCo picks its GL backend when first imported, so set it before any test does
 os.environ.setdefault("MUJOCO_GL", "egl")
+# `myolink up` measures this machine's loop floor for 5 s before it starts the services; the tests
+# that start `up` judge outcomes, not overruns, so they skip it (test_main_job turns it back on)
+os.environ.setdefault("MYOLINK__UP__FLOOR_S", "0")
 
 import pytest
 

@@ -38,11 +38,24 @@ def report(summary: dict) -> dict:
         out["outcome"] = {
             k: bool(gauges.get(k)) if k in FLAGS else gauges.get(k, 0.0) for k in OUTCOME_GAUGES
         }
+        out["loop"] = loop_report(robot["counters"], summary.get("loop_floor"))
     if summary.get("recording"):
         from services.robot.report import task_report
 
         out.update(task_report(summary["recording"]))
     return out
+
+
+def loop_report(counters: dict, floor: dict | None) -> dict:
+    """The robot loop's overruns against the machine's floor measured by `up` before the start."""
+    ticks = counters.get("ticks", 0)
+    return {
+        "overruns": counters.get("overruns", 0),
+        "ticks": ticks,
+        "overrun_rate": round(counters.get("overruns", 0) / ticks, 5) if ticks else None,
+        "floor_overrun_rate": floor["overrun_rate"] if floor else None,
+        "note": "floor: `myolink bench loop` (1 kHz, fixed busy work) run by `up` before the services start",
+    }
 
 
 def summary_lines(summary: dict) -> list[str]:
@@ -59,6 +72,14 @@ def summary_lines(summary: dict) -> list[str]:
         lines.append(
             f"  grasp force RMSE {f['rmse_n']:.2f} N (desired vs true {f['desired_vs_truth_rmse_n']:.2f} N)"
         )
+        if f.get("hold_rmse_pct") is not None:
+            lines.append(f"  grasp force vs desired: hold RMSE {f['hold_rmse_pct']:.1f} % of the mean desired, "
+                         f"peak {f['peak_ratio']:.2f} × the peak command")  # fmt: skip
+    loop = summary.get("loop", {})
+    if loop.get("overrun_rate") is not None:
+        floor = loop["floor_overrun_rate"]
+        lines.append(f"  robot loop overruns {loop['overrun_rate'] * 100:.2f} % of {loop['ticks']} ticks"
+                     + (f" (floor {floor * 100:.2f} %)" if floor is not None else ""))  # fmt: skip
     lat = summary.get("latency", {})
     if lat.get("end_to_end_ms", {}).get("n"):
         e, m = lat["end_to_end_ms"], lat["motion_to_joint_ms"]

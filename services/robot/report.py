@@ -2,7 +2,9 @@
 
 Joint tracking compares the robot's joints with the operator's true angles at the same source
 time (the robot state carries the applied joint target's origin stamp); force compares the hand's
-measured fingertip force with the operator's true grasp force while a power grasp is held.
+measured fingertip force with the operator's true grasp force while a power grasp is held, and
+with the controller's own desired force: during the constant-force hold (the paper's force
+accuracy, RMSE as % of the mean desired force) and at its peak over the whole grasp.
 """
 
 from __future__ import annotations
@@ -16,10 +18,13 @@ from common.arm_model import VELOCITY_LIMIT_RAD_S
 from common.latency import analyse
 from common.mcap_io import McapReader
 from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
+from common.world.operator import HOLD_SLOPE_N_S
+
+HOLD_PHASE = "hold_constant"  # the scenario's constant-force hold (the fatigue hold)
 
 
 def task_report(recording: str | Path) -> dict:
-    truth_t, truth_q, hand_t, hand_f, hand_g = [], [], [], [], []
+    truth_t, truth_q, hand_t, hand_f, hand_g, hand_p = [], [], [], [], [], []
     states: list[RobotState] = []
     intents: list[HandIntent] = []
     for m in McapReader(recording).messages():
@@ -33,6 +38,7 @@ def task_report(recording: str | Path) -> dict:
             hand_t.append(h.header.stamp_ns)
             hand_f.append(h.force_n)
             hand_g.append(h.gesture)
+            hand_p.append(h.phase)
         elif stream == streams.ROBOT_STATE.name:
             states.append(m.decode())
         elif stream == streams.HAND_INTENT.name:
@@ -72,7 +78,10 @@ def task_report(recording: str | Path) -> dict:
                 "desired_vs_truth_rmse_n": float(np.sqrt(np.mean((p[:, 2] - p[:, 1]) ** 2))),
                 "max_grasp_n": float(max(s.grasp_force_n for s in states)),
                 "max_desired_n": float(max(s.desired_force_n for s in states)),
-                "note": "measured fingertip force (contacts) and the controller's desired force vs the operator's true force",
+                **force_vs_desired(states, ht, hf, hand_p),
+                "note": "measured fingertip force (contacts) and the controller's desired force vs the operator's true force; "
+                "hold_rmse_pct: measured vs desired during the constant-force hold, % of the mean desired; "
+                "peak_ratio: peak measured / peak desired over the power grasp",
             }
     lat = analyse(recording)
     lat.pop("_samples", None)
@@ -101,6 +110,40 @@ def task_report(recording: str | Path) -> dict:
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",
     }
     return report
+
+
+def force_vs_desired(states: list[RobotState], truth_t: np.ndarray, truth_f: np.ndarray,
+                     truth_phase: list[str]) -> dict:  # fmt: skip
+    """The force loop against its own command: during the hold (the robot states whose source
+    time falls where the operator holds a constant force: phase HOLD_PHASE, |dF/dt| under the
+    operator's HOLD_SLOPE_N_S), RMSE of measured minus desired as % of the mean desired; over
+    every power-grasp state, peak measured / peak desired."""
+    power = [s for s in states if s.gesture == "power"]
+    if not power:
+        return {"hold_rmse_pct": None, "peak_ratio": None}
+    peak_desired = max(s.desired_force_n for s in power)
+    out = {
+        "hold_rmse_pct": None,
+        "hold_n": 0,
+        "peak_ratio": max(s.grasp_force_n for s in power) / peak_desired if peak_desired > 0 else None,
+    }
+    if len(truth_t) < 2:
+        return out
+    slope = np.abs(np.gradient(truth_f, truth_t / 1e9))
+    steady = (np.array(truth_phase) == HOLD_PHASE) & (slope < HOLD_SLOPE_N_S)
+    pairs = []
+    for s in power:
+        if not s.header.origin:
+            continue
+        i = min(int(np.searchsorted(truth_t, min(o.stamp_ns for o in s.header.origin))), len(truth_t) - 1)
+        if steady[i]:
+            pairs.append((s.grasp_force_n, s.desired_force_n))
+    if pairs:
+        measured, desired = np.array(pairs).T
+        rmse = float(np.sqrt(np.mean((measured - desired) ** 2)))
+        out.update(hold_rmse_pct=100.0 * rmse / float(desired.mean()), hold_n=len(pairs),
+                   hold_rmse_n=rmse, hold_mean_desired_n=float(desired.mean()))  # fmt: skip
+    return out
 
 
 def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIntent]) -> dict:

@@ -33,7 +33,7 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     events = tmp_path / "events.jsonl"
     proc = subprocess.Popen(
         [sys.executable, "-m", "common.cli", "up", "--duration", "60", "--json", "--no-progress", "--events", str(events),
-         "--rig", "main", "--set", f'up.run_dir="{tmp_path / "run"}"',
+         "--rig", "main", "--set", f'up.run_dir="{tmp_path / "run"}"', "--set", "up.floor_s=2",
          "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
          "--set", f'hand_tracker.force_model="{models / "force.json"}"'],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -95,6 +95,10 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
         and robot["held_s"] >= 10
         and robot["dropped"] == 0.0
     )
+    # the report's figures are there (their values are for `myolink up --json` on a quiet machine)
+    assert summary["loop"]["floor_overrun_rate"] is not None and summary["loop"]["overrun_rate"] is not None
+    assert summary["force"]["hold_rmse_pct"] is not None and summary["force"]["peak_ratio"] is not None
+    assert summary["tracking"]["joint_rmse_deg"]["mean"] > 0
     assert summary["services"]["hand_tracker"]["restarts"] == 1
     assert summary["services"]["arm_tracker"]["restarts"] == 1
     check_recording_in_foxglove(tmp_path / "run" / "recording.mcap", tmp_path)

@@ -1,0 +1,74 @@
+"""The run report's force and loop figures, on hand-made robot states (no simulation, no bus)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from common.messages import Header, RobotState
+from common.messages.header import Origin
+from services.robot.cli import loop_report
+from services.robot.report import HOLD_PHASE, force_vs_desired
+
+MS = 1_000_000
+
+
+def state(t_ms: int, measured: float, desired: float, gesture: str = "power") -> RobotState:
+    """A robot state whose intent came from sEMG measured at t_ms (source clock)."""
+    return RobotState(
+        header=Header(stamp_ns=t_ms * MS + 30 * MS, origin=[Origin("sensors/emg", t_ms, t_ms * MS)]),
+        joint_rad=[0.0] * 7, joint_vel_rad_s=[0.0] * 7, torque_nm=[0.0] * 7, finger_rad=[0.0] * 16,
+        fingertip_force_n={}, grasp_force_n=measured, desired_force_n=desired, gesture=gesture,
+        object_pos_m={}, arm_mode="tracking", hand_mode="tracking",
+    )  # fmt: skip
+
+
+def truth() -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """1 s of lifting with a changing force, then 2 s of a constant 15 N hold (10 ms samples)."""
+    t_ms = np.arange(0, 3000, 10)
+    force = np.where(t_ms < 1000, 10 + 5 * t_ms / 1000, 15.0)
+    phase = ["lift_varying" if t < 1000 else HOLD_PHASE for t in t_ms]
+    return t_ms * MS, force, phase
+
+
+def test_hold_rmse_is_measured_against_desired_as_a_share_of_the_mean_desired():
+    t, f, p = truth()
+    # during the hold (true force 15 N): measured alternates 13 / 15 around a desired 14 N → RMSE
+    # 1 N = 7.1 % of the desired (against the true force it would read 1.58 N)
+    states = [state(k, 13.0 + 2 * (i % 2), 14.0) for i, k in enumerate(range(1500, 2900, 10))]
+    out = force_vs_desired(states, t, f, p)
+    assert out["hold_rmse_pct"] == pytest.approx(100 / 14)
+    assert out["hold_n"] == len(states)
+
+
+def test_the_hold_leaves_out_the_changing_force_and_other_gestures():
+    t, f, p = truth()
+    during_lift = [state(k, 30.0, 12.0) for k in range(0, 990, 10)]  # way off, but not the hold
+    pinching = [state(k, 0.0, 5.0, gesture="pinch") for k in range(1500, 1600, 10)]
+    held = [state(k, 15.0, 15.0) for k in range(1600, 2900, 10)]
+    out = force_vs_desired(during_lift + pinching + held, t, f, p)
+    assert out["hold_rmse_pct"] == pytest.approx(0.0)
+    assert out["hold_n"] == len(held)
+
+
+def test_peak_ratio_is_the_peak_measured_over_the_peak_desired_of_the_power_grasp():
+    t, f, p = truth()
+    states = [state(k, 15.0, 15.0) for k in range(0, 2900, 10)]
+    states[40] = state(400, 30.0, 12.0)  # a spike while lifting: 30 N under a 15 N peak command
+    states.append(state(2950, 50.0, 5.0, gesture="pinch"))  # the pinch is not the power grasp
+    out = force_vs_desired(states, t, f, p)
+    assert out["peak_ratio"] == pytest.approx(2.0)
+
+
+def test_no_power_grasp_reports_no_force_figures():
+    t, f, p = truth()
+    out = force_vs_desired([state(k, 1.0, 5.0, gesture="pinch") for k in range(0, 100, 10)], t, f, p)
+    assert out["hold_rmse_pct"] is None and out["peak_ratio"] is None
+
+
+def test_loop_report_divides_overruns_by_ticks_and_carries_the_floor():
+    out = loop_report({"overruns": 30, "ticks": 60_000}, {"overrun_rate": 0.0002})
+    assert out["overrun_rate"] == pytest.approx(0.0005)
+    assert out["floor_overrun_rate"] == 0.0002
+    bare = loop_report({}, None)
+    assert bare["overrun_rate"] is None and bare["floor_overrun_rate"] is None
