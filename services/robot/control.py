@@ -70,6 +70,11 @@ GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}  # commanded grasp force, clamped
 # that is knocked or slips can wedge a finger against the object, where the contact force no
 # longer follows the commanded one (seen at ~100 N under a 14 N command).
 CRUSH_SHARE = 0.5
+FINGER_RATE_RAD_S = 1.5  # the finger posture reference's speed at a gesture change
+FORCE_KI = 20.0  # 1/s: the grasp force loop's integral gain (time constant ~80 ms with the hand)
+FORCE_GAIN_MAX = 0.9  # the loop may change the push by at most ±90 %
+ENGAGE_S = 0.1  # the push ramps in over this once the hand has closed
+TOUCH_N = 0.2  # a finger touches the object above this much measured force
 VELOCITY_SMOOTHING = 0.3  # of each new target's finite-difference velocity (noise → PD jitter)
 
 
@@ -89,6 +94,49 @@ class CrushGuard:
         self.scale = np.where(over, self.scale * 0.5, np.where(tip_force_n < 0.8 * level,
                               np.minimum(self.scale + 0.1, 1.0), self.scale))  # fmt: skip
         return bool(over.any())
+
+
+def step_posture(ref: np.ndarray, target: np.ndarray, max_step_rad: float) -> np.ndarray:
+    """The finger posture reference one step on towards the gesture's preset, on a straight line
+    in joint space, its farthest joint moving `max_step_rad`: every finger arrives together (a
+    thumb that arrived first pushed the cube off before the index met it). A gesture change used
+    to jump the target (open → power: 1.3 rad); the posture spring then drove each finger at its
+    torque limit into the object at ~3 rad/s (docs/services.md, "Robot")."""
+    delta = target - ref
+    far = float(np.abs(delta).max())
+    return target.copy() if far <= max_step_rad else ref + delta * (max_step_rad / far)
+
+
+class GraspForceLoop:
+    """The grasp force, closed. Every active finger pushes with its even share of the commanded
+    force times (1 + g), g the integral of the relative error (commanded − measured) / commanded,
+    the measured force being the hand's touch sensors summed (every link of every finger). The
+    posture spring, friction and where each link touches make the open-loop push land 20–30 %
+    short (measured in the hold). One gain for the hand, not one per finger: the thumb opposes
+    the fingers, so its force is their reaction and cannot be set apart from theirs.
+
+    The push engages (ramping in over ENGAGE_S) once every active finger touches, or once the
+    posture reference has arrived: until then the fingers close on the posture spring alone, and
+    g does not integrate. A push in free air sped the fingers into the object, and a thumb that
+    touched first pushed the cube off before the index met it."""
+
+    def __init__(self) -> None:
+        self.gain = 0.0
+        self.engaged = 0.0
+
+    def update(self, gesture: str, force_n: float, measured_n: np.ndarray, dt: float,
+               arrived: bool = True) -> np.ndarray:  # fmt: skip
+        active = ACTIVE_MASK.get(gesture, NO_FINGER)
+        if force_n <= 0 or not active.any():
+            self.gain = self.engaged = 0.0
+            return NO_FINGER
+        closed = bool(((measured_n > TOUCH_N) | (active == 0)).all())
+        if closed or arrived:
+            self.engaged = min(self.engaged + dt / ENGAGE_S, 1.0)
+        if closed:
+            error = (force_n - float(measured_n.sum())) / force_n
+            self.gain = min(max(self.gain + FORCE_KI * dt * error, -FORCE_GAIN_MAX), FORCE_GAIN_MAX)
+        return force_n * (1.0 + self.gain) * self.engaged / active.sum() * active
 
 
 class Reference:
@@ -126,11 +174,14 @@ def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndar
 
 def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jac: np.ndarray,
                 tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray,
-                finger_scale: np.ndarray = ONE_PER_FINGER) -> np.ndarray:  # fmt: skip
+                finger_scale: np.ndarray = ONE_PER_FINGER, posture: np.ndarray | None = None,
+                push_n: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """16 finger torques. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
     four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `finger_scale` (4,) scales each
-    finger's posture spring and push (the crush guard), gravity compensation untouched."""
-    target = POSTURES.get(gesture, POSTURES["rest"])
+    finger's posture spring and push (the crush guard), gravity compensation untouched.
+    `posture` is the (rate-limited) posture reference, the gesture's preset by default; `push_n`
+    (4,) each finger's push from the force loop, an even share of `force_n` by default."""
+    target = POSTURES.get(gesture, POSTURES["rest"]) if posture is None else posture
     active = ACTIVE_MASK.get(gesture, NO_FINGER)
     grasping = force_n > 0 and active.any()
     kp = GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP
@@ -138,9 +189,9 @@ def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip
     if grasping:
         L = centre - tip_pos
         n = np.sqrt((L * L).sum(axis=1))
-        per_finger = force_n / active.sum()
+        per_finger = force_n / active.sum() * active if push_n is None else push_n * active
         # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
-        scale = np.where(n > 1e-6, per_finger * active * finger_scale / np.maximum(n, 1e-6), 0.0)
+        scale = np.where(n > 1e-6, per_finger * finger_scale / np.maximum(n, 1e-6), 0.0)
         push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
         tau += np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
     return clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)

@@ -30,6 +30,21 @@ BASE_POS = (0.0, 0.0, 0.9)
 FINGERS = ("index", "middle", "ring", "thumb")
 FINGER_LINKS_M = (0.054, 0.0384, 0.0444)  # Allegro proximal, medial, distal (+ tip sphere)
 FINGER_TORQUE_NM = 0.7
+# Each finger link carries a touch sensor (a tactile skin, as on sensorised Allegro hands): the
+# normal force of every contact within its site, summed in MuJoCo's C core each step. In a power
+# grasp the cylinder rests on the links as much as on the tips, and what a real hand reports as
+# its grasp force is the squeeze of the whole finger.
+TOUCH_LINKS = ("p", "m", "d")
+# The hand's contacts are softer than the rest of the scene's (20 ms against 4 ms), as a padded
+# finger is. With 4 ms, a finger link closing on the cylinder (its motor's reflected inertia,
+# armature 1e-3 kg·m², is ~10× the link's own) was stopped within a step or two: 20–55 N on one
+# link for 1–3 ms under a 3–12 N command, and while the grasp drew the cylinder in, the stiff
+# contacts chattered (a link's force on and off every other millisecond). Traced per finger and
+# link, per step, by replaying a recording's commands into the robot (docs/results.md); replayed,
+# the closing peak was 35 N with 10 ms and 22 N with 20 ms under a 19.4 N peak command.
+HAND_SOLREF_S = 0.02
+TOUCH_R = 0.012  # 2.5 mm around the link capsules (the distal site also covers the tip sphere)
+TOUCH_SITE = 'group="4" rgba="0 0 0 0"'  # invisible: a sensor volume, no geometry
 
 
 def _quat_zx(theta: float, alpha: float) -> tuple[float, float, float, float]:
@@ -55,15 +70,18 @@ def _finger(name: str, pos, quat, spread_axis: str) -> str:
   <body name="{name}_p" pos="0.012 0 0">
     <joint name="{name}_j1" axis="0 -1 0" range="-0.2 1.6" damping="0.05" armature="0.001"/>
     <geom type="capsule" fromto="0 0 0 {l1} 0 0" size="{r}" mass="0.04" rgba=".25 .25 .25 1"/>
+    <site name="{name}_touch_p" type="capsule" fromto="0 0 0 {l1} 0 0" size="{TOUCH_R}" {TOUCH_SITE}/>
     <body name="{name}_m" pos="{l1} 0 0">
       <joint name="{name}_j2" axis="0 -1 0" range="-0.2 1.7" damping="0.04" armature="0.001"/>
       <geom type="capsule" fromto="0 0 0 {l2} 0 0" size="{r}" mass="0.03" rgba=".25 .25 .25 1"/>
+      <site name="{name}_touch_m" type="capsule" fromto="0 0 0 {l2} 0 0" size="{TOUCH_R}" {TOUCH_SITE}/>
       <body name="{name}_d" pos="{l2} 0 0">
         <joint name="{name}_j3" axis="0 -1 0" range="-0.2 1.7" damping="0.03" armature="0.001"/>
         <geom type="capsule" fromto="0 0 0 {l3} 0 0" size="{r}" mass="0.02" rgba=".25 .25 .25 1"/>
         <geom name="{name}_tip" type="sphere" pos="{l3} 0 0" size="0.012" mass="0.01" rgba=".9 .9 .9 1"
               friction="1.5 0.02 0.001"/>
         <site name="{name}_tip" pos="{l3} 0 0" size="0.004"/>
+        <site name="{name}_touch_d" type="capsule" fromto="0 0 0 {l3} 0 0" size="{TOUCH_R + 0.003}" {TOUCH_SITE}/>
       </body>
     </body>
   </body>
@@ -79,7 +97,7 @@ def hand_xml() -> str:
     # thumb: rotated 180° about x so its curl (towards its own +z) points back at the fingers (-z)
     thumb = _finger("thumb", (0.03, 0.0, 0.13), (0, 1, 0, 0), "0 0 1")
     return f"""
-<body name="palm" pos="0 0 0">
+<body name="palm" pos="0 0 0" childclass="hand">
   <geom type="box" pos="0.05 0 -0.012" size="0.05 0.048 0.012" mass="0.6" rgba=".3 .3 .35 1" friction="1.2 0.02 0.001"/>
   <geom type="box" pos="0.03 0 0.06" size="0.015 0.012 0.07" mass="0.1" rgba=".3 .3 .35 1"/>
   <site name="grasp_centre" pos="0.12 0 0.045" size="0.006"/>
@@ -127,6 +145,13 @@ def actuators_xml() -> str:
     return arm + hand
 
 
+def sensors_xml() -> str:
+    """Touch sensors in FINGERS × TOUCH_LINKS order (sim.py sums each finger's three)."""
+    return "".join(
+        f'<touch name="{f}_touch_{k}" site="{f}_touch_{k}"/>' for f in FINGERS for k in TOUCH_LINKS
+    )
+
+
 def robot_xml(objects: str = "") -> str:
     return f"""<mujoco model="myolink-karm">
   <compiler angle="radian" autolimits="true"/>
@@ -134,7 +159,10 @@ def robot_xml(objects: str = "") -> str:
   <default>
     <geom condim="4" solref="0.004 1" friction="1 0.01 0.001"/>
     <!-- the robot's own geoms never collide with each other, only with the world and objects -->
-    <default class="robot"><geom contype="2" conaffinity="1"/></default>
+    <default class="robot"><geom contype="2" conaffinity="1"/>
+      <!-- the hand's pads: their contacts take the hand's softness (priority), see HAND_SOLREF_S -->
+      <default class="hand"><geom priority="1" solref="{HAND_SOLREF_S} 1" friction="1.2 0.02 0.001"/></default>
+    </default>
   </default>
   <worldbody>
     <geom name="floor" type="plane" size="3 3 0.1" rgba=".8 .8 .8 1"/>
@@ -145,6 +173,7 @@ def robot_xml(objects: str = "") -> str:
     {objects}
   </worldbody>
   <actuator>{actuators_xml()}</actuator>
+  <sensor>{sensors_xml()}</sensor>
 </mujoco>"""
 
 

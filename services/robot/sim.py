@@ -7,12 +7,21 @@ import time
 import mujoco
 import numpy as np
 
-from services.robot.control import CrushGuard, Reference, arm_torque, hand_torque
-from services.robot.mjcf import FINGERS
+from services.robot.control import (
+    FINGER_RATE_RAD_S,
+    POSTURES,
+    CrushGuard,
+    GraspForceLoop,
+    Reference,
+    arm_torque,
+    hand_torque,
+    step_posture,
+)
+from services.robot.mjcf import FINGERS, TOUCH_LINKS
 from services.robot.scene import build_scene
 
 NO_VELOCITY = np.zeros(7)
-GUARD_EVERY_STEPS = 10  # the crush guard reads the contacts every 10 ms (they cost ~20 µs)
+GUARD_EVERY_STEPS = 10  # the crush guard acts every 10 ms (halving a finger's torques per update)
 
 
 def _span(index: np.ndarray) -> slice:
@@ -42,6 +51,9 @@ class RobotSim:
         self._arm_bias, self._hand_bias = d.qfrc_bias[_span(self.arm_v)], d.qfrc_bias[_span(self.hand_v)]
         self._finger_cols = [_span(self.hand_v[4 * i : 4 * i + 4]) for i in range(len(FINGERS))]
         self._site_xpos, self._ctrl = d.site_xpos, d.ctrl
+        # the touch sensors, FINGERS × TOUCH_LINKS (mjcf.sensors_xml), as a view: each finger's
+        # measured force is the sum of its row, computed by MuJoCo in its step
+        self._touch = d.sensordata[: len(FINGERS) * len(TOUCH_LINKS)].reshape(len(FINGERS), len(TOUCH_LINKS))
         self.tip_site = {f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_tip") for f in FINGERS}
         self._tip_sites = np.array([self.tip_site[f] for f in FINGERS])
         self.tip_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_tip"): f for f in FINGERS}
@@ -60,15 +72,15 @@ class RobotSim:
         self.time = 0.0
         self._jac = np.zeros((3, m.nv))
         self._tip_jac = np.zeros((len(FINGERS), 3, 4))
-        self._force6 = np.zeros(6)
         self.last_tau = np.zeros(7)
         self.last_clamped = np.zeros(7, bool)
         self.physics_ns = 0
         self.crush_guard = CrushGuard(len(FINGERS))
+        self.force_loop = GraspForceLoop()
+        self.finger_ref = self._hand_qpos.copy()  # the posture reference, rate-limited
+        self._finger_step = FINGER_RATE_RAD_S * self.dt
         self.crushing = False  # some finger is past its crush level (flagged in robot/state)
         self._steps = 0
-        self._tips: dict[str, float] = {}
-        self._tips_step = -1
 
     @property
     def q(self) -> np.ndarray:
@@ -124,9 +136,13 @@ class RobotSim:
                 mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
                 self._tip_jac[i] = self._jac[:, cols]
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        posture = POSTURES.get(gesture, POSTURES["rest"])
+        self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step)
+        arrived = bool((self.finger_ref == posture).all())
+        push = self.force_loop.update(gesture, force_n, self._touch.sum(axis=1), self.dt, arrived)
         hand = hand_torque(
             self._hand_qpos, self._hand_qvel, gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites],
-            centre, self._hand_bias, self.crush_guard.scale,
+            centre, self._hand_bias, self.crush_guard.scale, self.finger_ref, push,
         )  # fmt: skip
         self._ctrl[:7] = tau
         self._ctrl[7:] = hand
@@ -136,27 +152,12 @@ class RobotSim:
         self.time += self.dt
         self._steps += 1
         if self._steps % GUARD_EVERY_STEPS == 0:  # the same reading robot/state publishes
-            tips = np.fromiter(self.fingertip_forces().values(), float, len(FINGERS))
-            self.crushing = self.crush_guard.update(gesture, tips)
+            self.crushing = self.crush_guard.update(gesture, self._touch.sum(axis=1))
 
     def fingertip_forces(self) -> dict[str, float]:
-        """Normal force of each fingertip's contacts with any object, newtons (read once a step:
-        the crush guard and robot/state share it)."""
-        if self._tips_step != self._steps:
-            self._tips, self._tips_step = self._read_fingertip_forces(), self._steps
-        return dict(self._tips)
-
-    def _read_fingertip_forces(self) -> dict[str, float]:
-        out = dict.fromkeys(FINGERS, 0.0)
-        d = self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            f = self.tip_geom.get(c.geom1) or self.tip_geom.get(c.geom2)
-            if f is None or (c.geom1 not in self.object_geom and c.geom2 not in self.object_geom):
-                continue
-            mujoco.mj_contactForce(self.model, d, i, self._force6)
-            out[f] += abs(float(self._force6[0]))
-        return out
+        """Each finger's measured contact force, newtons: the normal force on its touch sensors
+        (every link, the tip included), as of the last step."""
+        return dict(zip(FINGERS, self._touch.sum(axis=1).tolist(), strict=True))
 
     def object_contacts(self, name: str) -> int:
         """How many hand geoms touch the object (fingers and palm)."""
