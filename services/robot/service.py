@@ -23,6 +23,7 @@ from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
 PINCH_CONTACT_N = 0.2  # each of index and thumb, for the cube to count as pinched
+COMMAND_SPEED_SHARE = 0.8  # of each joint's velocity limit, for the rate-limited command
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 
 
@@ -41,7 +42,9 @@ class RobotService(Service[RobotConfig]):
         self._applied_intent: HandIntent | None = None
         self._arm_applied_ns = self._hand_applied_ns = 0
         self.q_cmd = self.sim.q.copy()
-        self._max_step = VELOCITY_LIM * self.sim.dt  # the command's largest move in one tick
+        # the command's largest move in one tick: under the joint limits by COMMAND_SPEED_SHARE,
+        # the headroom the PD's lag needs (at the full limit, joint 1 overshot it by 12-18 %)
+        self._max_step = COMMAND_SPEED_SHARE * VELOCITY_LIM * self.sim.dt
         self.force_cmd = 0.0
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"

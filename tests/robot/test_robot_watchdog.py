@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from common import streams
+from common.arm_model import VELOCITY_LIMIT_RAD_S
 from common.messages import HandIntent, JointTarget
 from common.testing import FakeBus, run_steps
 from services.robot.config import RobotConfig
@@ -85,3 +86,14 @@ def test_a_malformed_intent_is_rejected_by_the_codec_and_never_reaches_the_hand(
     assert robot.bus.counters.get("rejected.invalid") == 1
     assert robot.bus.counters.get("rejected.integrity") == 1
     assert robot.hand_mode == "hold" and robot.force_cmd == 0.0
+
+
+def test_a_far_target_is_reached_without_any_joint_passing_its_velocity_limit(robot):
+    """The arm's first targets after calibration (or after a hold) are far from where it stands:
+    the command moves there at the joint limits, and the joints themselves stay within them."""
+    far = robot.sim.q.copy() + np.array([0.8, 0.5, 0.6, 0.5, 0.6, 0.5, 0.5])
+    feed(robot, 1.0, q=far, intent=HandIntent(gesture="open", force_n=0.0))
+    states = robot.bus.published(streams.ROBOT_STATE)
+    speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
+    assert speed.max() <= 1.0, f"joint speed {speed.max(axis=0).round(3).tolist()} × its limit"
+    assert np.abs(robot.sim.q - far).max() < np.radians(1.0), "and it got there"
