@@ -123,14 +123,16 @@ class GraspForceLoop:
     def __init__(self) -> None:
         self.gain = 0.0
         self.engaged = 0.0
+        self.closed = False  # every active finger touches (the object is held, as far as the hand knows)
 
     def update(self, gesture: str, force_n: float, measured_n: np.ndarray, dt: float,
                arrived: bool = True) -> np.ndarray:  # fmt: skip
         active = ACTIVE_MASK.get(gesture, NO_FINGER)
         if force_n <= 0 or not active.any():
             self.gain = self.engaged = 0.0
+            self.closed = False
             return NO_FINGER
-        closed = bool(((measured_n > TOUCH_N) | (active == 0)).all())
+        self.closed = closed = bool(((measured_n > TOUCH_N) | (active == 0)).all())
         if closed or arrived:
             self.engaged = min(self.engaged + dt / ENGAGE_S, 1.0)
         if closed:

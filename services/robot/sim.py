@@ -21,6 +21,9 @@ from services.robot.mjcf import FINGERS, TOUCH_LINKS
 from services.robot.scene import build_scene
 
 NO_VELOCITY = np.zeros(7)
+HELD_OBJECT = {"power": "cylinder", "pinch": "cube"}
+PAYLOAD_RAMP = 0.1  # the payload feed-forward moves by this share per update (in or out over 0.1 s)
+GRAVITY_UP = np.array([0.0, 0.0, 9.81])
 GUARD_EVERY_STEPS = 10  # the crush guard acts every 10 ms (halving a finger's torques per update)
 
 
@@ -77,6 +80,17 @@ class RobotSim:
         self.physics_ns = 0
         self.crush_guard = CrushGuard(len(FINGERS))
         self.force_loop = GraspForceLoop()
+        # the held object's weight, fed forward through the arm (MuJoCo's bias forces know only
+        # the robot): without it joint 7 sat 1.8° low carrying the 0.4 kg cylinder
+        self.payload_share = 0.0
+        self._payload_tau = np.zeros(7)
+        self._payload_unit = np.zeros(7)  # the torques that carry the whole weight
+        self._point_jac = np.zeros((3, m.nv))
+        self._palm_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")
+        self._supports = {
+            gid for gid in range(m.ngeom)
+            if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, gid) or "").endswith(("pedestal", "table", "floor"))
+        }  # fmt: skip
         self.finger_ref = self._hand_qpos.copy()  # the posture reference, rate-limited
         self._finger_step = FINGER_RATE_RAD_S * self.dt
         self.crushing = False  # some finger is past its crush level (flagged in robot/state)
@@ -128,7 +142,9 @@ class RobotSim:
         d = self.data
         if hold:  # hold where the arm is and damp
             q_ref, qd_ref = self.reference.last, NO_VELOCITY
-        tau, clamped = arm_torque(self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias)
+        tau, clamped = arm_torque(
+            self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias + self._payload_tau
+        )
         self.last_tau, self.last_clamped = tau, clamped
         grasping = force_n > 0
         if grasping:  # the fingertip Jacobians and the grasp centre matter only for the push
@@ -153,6 +169,34 @@ class RobotSim:
         self._steps += 1
         if self._steps % GUARD_EVERY_STEPS == 0:  # the same reading robot/state publishes
             self.crushing = self.crush_guard.update(gesture, self._touch.sum(axis=1))
+            self._update_payload(gesture)
+
+    def _update_payload(self, gesture: str) -> None:
+        """Feed forward the weight of the object the hand holds, once it is off its support:
+        the arm torques that carry m·g at the object's centre, through the palm's Jacobian."""
+        name = HELD_OBJECT.get(gesture)
+        held = name is not None and self.force_loop.closed and not self._supported(name)
+        step = PAYLOAD_RAMP if held else -PAYLOAD_RAMP
+        self.payload_share = min(max(self.payload_share + step, 0.0), 1.0)
+        if name is not None:  # the object's weight through the arm as it stands now; letting
+            body = self.object_body[name]  # go, the last one ramps out
+            mujoco.mj_jac(
+                self.model, self.data, self._point_jac, None, self.data.xipos[body], self._palm_body
+            )
+            self._payload_unit = self._point_jac[:, self.arm_v].T @ (self.model.body_mass[body] * GRAVITY_UP)
+        self._payload_tau[:] = self.payload_share * self._payload_unit
+
+    def _supported(self, name: str) -> bool:
+        """The object touches its pedestal, the table or the floor."""
+        d = self.data
+        gid = next(g for g, n in self.object_geom.items() if n == name)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom1 == gid and c.geom2 in self._supports) or (
+                c.geom2 == gid and c.geom1 in self._supports
+            ):
+                return True
+        return False
 
     def fingertip_forces(self) -> dict[str, float]:
         """Each finger's measured contact force, newtons: the normal force on its touch sensors

@@ -64,15 +64,22 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
     start = sim.object_pos("cylinder")
     z0 = start[2]
     lifted, t = 0.0, 0.0
-    end = script.starts[[p.name for p in sc.phases].index("pinch_pre_reach") + 1]  # the hand is away
+    names = [p.name for p in sc.phases]
+    end = script.starts[names.index("pinch_pre_reach") + 1]  # the hand is away
+    hold = (script.starts[names.index("hold_constant")] + 1.0, script.starts[names.index("place")])
+    carry_err = []
     while t < end:
         st = script.evaluate(np.array([t]))
         if round(t * 1000) % 10 == 0:
             sim.reference.update(st.q[0], sim.time)
+            if hold[0] <= t < hold[1]:
+                carry_err.append(np.abs(sim.q - st.q[0]))
         sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]))
         lifted = max(lifted, sim.object_pos("cylinder")[2] - z0)
         t += 0.001
     assert lifted > 0.05
+    # the cylinder's weight is fed forward: no joint sags under it (joint 7 sat 1.8° off before)
+    assert np.rad2deg(np.max(carry_err)) < 0.2
     assert abs(sim.object_pos("cylinder")[2] - z0) < 0.01, "placed back on its pedestal"
     # the grasp draws it in against the palm, so it comes down off-centre; it must still stand
     # on its pedestal once the hand has gone (on a narrower one it toppled off as the hand withdrew)
