@@ -75,3 +75,84 @@ def bench_robot(n: int = 0, target_noise_deg: float = 0.0, seed: int = 0) -> dic
             "peak_grasp_force_n": {names[i]: round(float(peak_n[i]), 2) for i in np.unique(phase)},
         },
     }
+
+
+def replay_trace(recording: str, out: str) -> dict:
+    """The robot service, in process on the fake bus, fed a recording's joint targets and hand
+    intents at the times the recorder received them, 1 ms a step; while the hand grasps, each
+    step's contact normal forces go to `out` (CSV), per finger and per link (p, m, d, tip), with
+    the desired force and the touch sensors' sum. How the grasp-force spikes were found
+    (docs/results.md, "Robot"): the live run's commands, replayed, step by step."""
+    import mujoco
+
+    from common import keys, streams
+    from common.mcap_io import McapReader
+    from common.testing import FakeBus, FakeClock
+    from services.robot.config import RobotConfig
+    from services.robot.mjcf import FINGERS
+    from services.robot.service import RobotService
+
+    wanted = {streams.JOINT_TARGET.name: streams.JOINT_TARGET, streams.HAND_INTENT.name: streams.HAND_INTENT}
+    msgs = []
+    for m in McapReader(recording).messages():
+        _, name = keys.stream_of(m.key)
+        if name in wanted:
+            msgs.append((m.log_time_ns, wanted[name], m.decode()))
+    if not msgs:
+        raise SystemExit(f"{recording}: no joint targets or hand intents to replay")
+    msgs.sort(key=lambda x: x[0])
+    clock = FakeClock(start_ns=msgs[0][0] - 10_000_000)
+    svc = RobotService(RobotConfig(), FakeBus(service="robot", clock=clock))
+    svc.start()
+    sim, model, data = svc.sim, svc.sim.model, svc.sim.data
+    links = [f"{f}_{k}" for f in FINGERS for k in ("p", "m", "d", "tip")]
+    link_of = {}  # geom → column: the tip sphere, else its body's link
+    for g in range(model.ngeom):
+        body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
+        if g in sim.tip_geom:
+            link_of[g] = links.index(f"{sim.tip_geom[g]}_tip")
+        elif body in links:
+            link_of[g] = links.index(body)
+    force6 = np.zeros(6)
+    rows = []
+    k = 0
+    for step in tqdm(
+        range(int((msgs[-1][0] - clock()) / 1e6)), desc="replay", unit="step", mininterval=1.0, leave=False
+    ):
+        now = clock.advance(0.001)
+        while k < len(msgs) and msgs[k][0] <= now:
+            svc.bus.inject(msgs[k][1], msgs[k][2])
+            k += 1
+        svc.step(now)
+        if svc.force_cmd <= 0:
+            continue
+        per_link = np.zeros(len(links))
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            hand = g1 if g1 in link_of else g2 if g2 in link_of else None
+            if hand is None or (g1 if hand == g2 else g2) not in sim.object_geom:
+                continue
+            mujoco.mj_contactForce(model, data, i, force6)
+            per_link[link_of[hand]] += abs(force6[0])
+        rows.append(
+            [
+                step * 1e-3,
+                svc.gesture == "power",
+                svc.force_cmd,
+                sum(sim.fingertip_forces().values()),
+                *per_link,
+            ]
+        )
+    table = np.array(rows)
+    header = "t_s,power,desired_n,touch_sum_n," + ",".join(f"{name}_n" for name in links)
+    np.savetxt(out, table, delimiter=",", header=header, comments="", fmt="%.4g")
+    power = table[table[:, 1] == 1]
+    peak = int(power[:, 3].argmax()) if len(power) else 0
+    return {
+        "recording": str(recording), "trace": out, "steps_traced": len(table),
+        "power_peak_n": float(power[peak, 3]) if len(power) else 0.0,
+        "power_peak_t_s": float(power[peak, 0]) if len(power) else 0.0,
+        "power_peak_desired_n": float(power[:, 2].max()) if len(power) else 0.0,
+        "peak_link": links[int(power[peak, 4:].argmax())] if len(power) else "",
+    }  # fmt: skip

@@ -18,6 +18,16 @@ def register(cli: CommandLine) -> None:
     p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
     p.add_argument("--target-noise-deg", type=float, default=0.0, help="white noise on each joint target")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--replay",
+        metavar="RECORDING",
+        help="instead: replay a recording's commands into the robot, tracing contacts",
+    )
+    p.add_argument(
+        "--trace",
+        default="robot_trace.csv",
+        help="with --replay: per-step contact forces per finger link (CSV)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
 
@@ -90,8 +100,14 @@ def summary_lines(summary: dict) -> list[str]:
 
 
 def cmd_bench_robot(args: argparse.Namespace) -> int:
-    from services.robot.bench import bench_robot
+    from services.robot.bench import bench_robot, replay_trace
 
+    if args.replay:
+        result = replay_trace(args.replay, args.trace)
+        print(json.dumps(result, indent=2) if args.json else
+              f"traced {result['steps_traced']} steps to {result['trace']}: power-grasp peak {result['power_peak_n']:.1f} N "
+              f"at {result['power_peak_t_s']:.3f} s ({result['peak_link']}), peak desired {result['power_peak_desired_n']:.1f} N")  # fmt: skip
+        return 0
     result = bench_robot(args.n, args.target_noise_deg, args.seed)
     if args.json:
         print(json.dumps(result, indent=2))

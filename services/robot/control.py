@@ -132,7 +132,7 @@ class GraspForceLoop:
             self.gain = self.engaged = 0.0
             self.closed = False
             return NO_FINGER
-        self.closed = closed = bool(((measured_n > TOUCH_N) | (active == 0)).all())
+        self.closed = closed = bool((measured_n * active > TOUCH_N).sum() == active.sum())
         if closed or arrived:
             self.engaged = min(self.engaged + dt / ENGAGE_S, 1.0)
         if closed:

@@ -35,7 +35,7 @@ FINGER_TORQUE_NM = 0.7
 # grasp the cylinder rests on the links as much as on the tips, and what a real hand reports as
 # its grasp force is the squeeze of the whole finger.
 TOUCH_LINKS = ("p", "m", "d")
-# The hand's contacts are softer than the rest of the scene's (20 ms against 4 ms), as a padded
+# The hand's contacts are softer than the rest of the scene's (20 ms against 10 ms), as a padded
 # finger is. With 4 ms, a finger link closing on the cylinder (its motor's reflected inertia,
 # armature 1e-3 kg·m², is ~10× the link's own) was stopped within a step or two: 20–55 N on one
 # link for 1–3 ms under a 3–12 N command, and while the grasp drew the cylinder in, the stiff
@@ -43,6 +43,10 @@ TOUCH_LINKS = ("p", "m", "d")
 # link, per step, by replaying a recording's commands into the robot (docs/results.md); replayed,
 # the closing peak was 35 N with 10 ms and 22 N with 20 ms under a 19.4 N peak command.
 HAND_SOLREF_S = 0.02
+# The rest of the scene's contacts: 10 ms (was 4 ms). Setting the cylinder down on its stiff
+# pedestal stopped it within a step, and that impulse went through the grasp: every finger at
+# once, 40 N for 1 ms under a 12 N command (`myolink bench robot --replay`, docs/results.md).
+SCENE_SOLREF_S = 0.01
 TOUCH_R = 0.012  # 2.5 mm around the link capsules (the distal site also covers the tip sphere)
 TOUCH_SITE = 'group="4" rgba="0 0 0 0"'  # invisible: a sensor volume, no geometry
 
@@ -157,7 +161,7 @@ def robot_xml(objects: str = "") -> str:
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <default>
-    <geom condim="4" solref="0.004 1" friction="1 0.01 0.001"/>
+    <geom condim="4" solref="{SCENE_SOLREF_S} 1" friction="1 0.01 0.001"/>
     <!-- the robot's own geoms never collide with each other, only with the world and objects -->
     <default class="robot"><geom contype="2" conaffinity="1"/>
       <!-- the hand's pads: their contacts take the hand's softness (priority), see HAND_SOLREF_S -->

@@ -93,6 +93,7 @@ class RobotSim:
         }  # fmt: skip
         self.finger_ref = self._hand_qpos.copy()  # the posture reference, rate-limited
         self._finger_step = FINGER_RATE_RAD_S * self.dt
+        self._posture_of = ""  # the gesture whose preset the reference has arrived at
         self.crushing = False  # some finger is past its crush level (flagged in robot/state)
         self._steps = 0
 
@@ -152,10 +153,14 @@ class RobotSim:
                 mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
                 self._tip_jac[i] = self._jac[:, cols]
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
-        posture = POSTURES.get(gesture, POSTURES["rest"])
-        self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step)
-        arrived = bool((self.finger_ref == posture).all())
-        push = self.force_loop.update(gesture, force_n, self._touch.sum(axis=1), self.dt, arrived)
+        if gesture != self._posture_of:  # on its way to this gesture's preset until it arrives
+            posture = POSTURES.get(gesture, POSTURES["rest"])
+            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step)
+            if (self.finger_ref == posture).all():
+                self._posture_of = gesture
+        push = self.force_loop.update(
+            gesture, force_n, self._touch.sum(axis=1), self.dt, self._posture_of == gesture
+        )
         hand = hand_torque(
             self._hand_qpos, self._hand_qvel, gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites],
             centre, self._hand_bias, self.crush_guard.scale, self.finger_ref, push,
