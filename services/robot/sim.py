@@ -7,12 +7,24 @@ import time
 import mujoco
 import numpy as np
 
-from services.robot.control import CrushGuard, Reference, arm_torque, hand_torque
-from services.robot.mjcf import FINGERS
+from services.robot.control import (
+    FINGER_RATE_RAD_S,
+    POSTURES,
+    CrushGuard,
+    GraspForceLoop,
+    Reference,
+    arm_torque,
+    hand_torque,
+    step_posture,
+)
+from services.robot.mjcf import FINGERS, TOUCH_LINKS
 from services.robot.scene import build_scene
 
 NO_VELOCITY = np.zeros(7)
-GUARD_EVERY_STEPS = 10  # the crush guard reads the contacts every 10 ms (they cost ~20 µs)
+HELD_OBJECT = {"power": "cylinder", "pinch": "cube"}
+PAYLOAD_RAMP = 0.1  # the payload feed-forward moves by this share per update (in or out over 0.1 s)
+GRAVITY_UP = np.array([0.0, 0.0, 9.81])
+GUARD_EVERY_STEPS = 10  # the crush guard acts every 10 ms (halving a finger's torques per update)
 
 
 def _span(index: np.ndarray) -> slice:
@@ -42,6 +54,9 @@ class RobotSim:
         self._arm_bias, self._hand_bias = d.qfrc_bias[_span(self.arm_v)], d.qfrc_bias[_span(self.hand_v)]
         self._finger_cols = [_span(self.hand_v[4 * i : 4 * i + 4]) for i in range(len(FINGERS))]
         self._site_xpos, self._ctrl = d.site_xpos, d.ctrl
+        # the touch sensors, FINGERS × TOUCH_LINKS (mjcf.sensors_xml), as a view: each finger's
+        # measured force is the sum of its row, computed by MuJoCo in its step
+        self._touch = d.sensordata[: len(FINGERS) * len(TOUCH_LINKS)].reshape(len(FINGERS), len(TOUCH_LINKS))
         self.tip_site = {f: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_tip") for f in FINGERS}
         self._tip_sites = np.array([self.tip_site[f] for f in FINGERS])
         self.tip_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{f}_tip"): f for f in FINGERS}
@@ -60,15 +75,27 @@ class RobotSim:
         self.time = 0.0
         self._jac = np.zeros((3, m.nv))
         self._tip_jac = np.zeros((len(FINGERS), 3, 4))
-        self._force6 = np.zeros(6)
         self.last_tau = np.zeros(7)
         self.last_clamped = np.zeros(7, bool)
         self.physics_ns = 0
         self.crush_guard = CrushGuard(len(FINGERS))
+        self.force_loop = GraspForceLoop()
+        # the held object's weight, fed forward through the arm (MuJoCo's bias forces know only
+        # the robot): without it joint 7 sat 1.8° low carrying the 0.4 kg cylinder
+        self.payload_share = 0.0
+        self._payload_tau = np.zeros(7)
+        self._payload_unit = np.zeros(7)  # the torques that carry the whole weight
+        self._point_jac = np.zeros((3, m.nv))
+        self._palm_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")
+        self._supports = {
+            gid for gid in range(m.ngeom)
+            if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, gid) or "").endswith(("pedestal", "table", "floor"))
+        }  # fmt: skip
+        self.finger_ref = self._hand_qpos.copy()  # the posture reference, rate-limited
+        self._finger_step = FINGER_RATE_RAD_S * self.dt
+        self._posture_of = ""  # the gesture whose preset the reference has arrived at
         self.crushing = False  # some finger is past its crush level (flagged in robot/state)
         self._steps = 0
-        self._tips: dict[str, float] = {}
-        self._tips_step = -1
 
     @property
     def q(self) -> np.ndarray:
@@ -116,7 +143,9 @@ class RobotSim:
         d = self.data
         if hold:  # hold where the arm is and damp
             q_ref, qd_ref = self.reference.last, NO_VELOCITY
-        tau, clamped = arm_torque(self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias)
+        tau, clamped = arm_torque(
+            self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias + self._payload_tau
+        )
         self.last_tau, self.last_clamped = tau, clamped
         grasping = force_n > 0
         if grasping:  # the fingertip Jacobians and the grasp centre matter only for the push
@@ -124,9 +153,17 @@ class RobotSim:
                 mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
                 self._tip_jac[i] = self._jac[:, cols]
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        if gesture != self._posture_of:  # on its way to this gesture's preset until it arrives
+            posture = POSTURES.get(gesture, POSTURES["rest"])
+            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step)
+            if (self.finger_ref == posture).all():
+                self._posture_of = gesture
+        push = self.force_loop.update(
+            gesture, force_n, self._touch.sum(axis=1), self.dt, self._posture_of == gesture
+        )
         hand = hand_torque(
             self._hand_qpos, self._hand_qvel, gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites],
-            centre, self._hand_bias, self.crush_guard.scale,
+            centre, self._hand_bias, self.crush_guard.scale, self.finger_ref, push,
         )  # fmt: skip
         self._ctrl[:7] = tau
         self._ctrl[7:] = hand
@@ -136,27 +173,40 @@ class RobotSim:
         self.time += self.dt
         self._steps += 1
         if self._steps % GUARD_EVERY_STEPS == 0:  # the same reading robot/state publishes
-            tips = np.fromiter(self.fingertip_forces().values(), float, len(FINGERS))
-            self.crushing = self.crush_guard.update(gesture, tips)
+            self.crushing = self.crush_guard.update(gesture, self._touch.sum(axis=1))
+            self._update_payload(gesture)
 
-    def fingertip_forces(self) -> dict[str, float]:
-        """Normal force of each fingertip's contacts with any object, newtons (read once a step:
-        the crush guard and robot/state share it)."""
-        if self._tips_step != self._steps:
-            self._tips, self._tips_step = self._read_fingertip_forces(), self._steps
-        return dict(self._tips)
+    def _update_payload(self, gesture: str) -> None:
+        """Feed forward the weight of the object the hand holds, once it is off its support:
+        the arm torques that carry m·g at the object's centre, through the palm's Jacobian."""
+        name = HELD_OBJECT.get(gesture)
+        held = name is not None and self.force_loop.closed and not self._supported(name)
+        step = PAYLOAD_RAMP if held else -PAYLOAD_RAMP
+        self.payload_share = min(max(self.payload_share + step, 0.0), 1.0)
+        if name is not None:  # the object's weight through the arm as it stands now; letting
+            body = self.object_body[name]  # go, the last one ramps out
+            mujoco.mj_jac(
+                self.model, self.data, self._point_jac, None, self.data.xipos[body], self._palm_body
+            )
+            self._payload_unit = self._point_jac[:, self.arm_v].T @ (self.model.body_mass[body] * GRAVITY_UP)
+        self._payload_tau[:] = self.payload_share * self._payload_unit
 
-    def _read_fingertip_forces(self) -> dict[str, float]:
-        out = dict.fromkeys(FINGERS, 0.0)
+    def _supported(self, name: str) -> bool:
+        """The object touches its pedestal, the table or the floor."""
         d = self.data
+        gid = next(g for g, n in self.object_geom.items() if n == name)
         for i in range(d.ncon):
             c = d.contact[i]
-            f = self.tip_geom.get(c.geom1) or self.tip_geom.get(c.geom2)
-            if f is None or (c.geom1 not in self.object_geom and c.geom2 not in self.object_geom):
-                continue
-            mujoco.mj_contactForce(self.model, d, i, self._force6)
-            out[f] += abs(float(self._force6[0]))
-        return out
+            if (c.geom1 == gid and c.geom2 in self._supports) or (
+                c.geom2 == gid and c.geom1 in self._supports
+            ):
+                return True
+        return False
+
+    def fingertip_forces(self) -> dict[str, float]:
+        """Each finger's measured contact force, newtons: the normal force on its touch sensors
+        (every link, the tip included), as of the last step."""
+        return dict(zip(FINGERS, self._touch.sum(axis=1).tolist(), strict=True))
 
     def object_contacts(self, name: str) -> int:
         """How many hand geoms touch the object (fingers and palm)."""
