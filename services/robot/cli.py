@@ -9,7 +9,7 @@ from pathlib import Path
 from common.cli import CommandLine
 
 OUTCOME_GAUGES = ("grasped", "lifted_m", "held_s", "dropped", "released_on_pedestal", "pinch_held_s",
-                  "cube_dropped")  # fmt: skip
+                  "cube_dropped", "held_sim_s", "pinch_held_sim_s")  # fmt: skip
 FLAGS = ("grasped", "dropped", "released_on_pedestal", "cube_dropped")
 
 

@@ -57,7 +57,9 @@ class RobotService(Service[RobotConfig]):
         self._step_count = 0
         self._z0 = {o.name: float(o.centre[2]) for o in self.sim.objects}
         self.outcome = {"grasped": 0.0, "lifted_m": 0.0, "held_s": 0.0, "dropped": 0.0,
-                        "released_on_pedestal": 0.0, "pinch_held_s": 0.0, "cube_dropped": 0.0}  # fmt: skip
+                        "released_on_pedestal": 0.0, "pinch_held_s": 0.0, "cube_dropped": 0.0,
+                        "held_sim_s": 0.0, "pinch_held_sim_s": 0.0}  # fmt: skip
+        self._last_outcome_ns: int | None = None
         self._flags: set[str] = set()
         self._recovering_since = 0
         self._started_ns = self.bus.clock()
@@ -111,7 +113,7 @@ class RobotService(Service[RobotConfig]):
         sim.step_to(self.q_cmd, qd_ref, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
         self._step_count += 1
         if self._step_count % self._steps_per_state == 0:
-            self._track_outcome()
+            self._track_outcome(now)
             self._publish(now)
             if self._step_count % (self._steps_per_state * self._states_per_scene) == 0:
                 self._publish_scene(now)
@@ -152,9 +154,15 @@ class RobotService(Service[RobotConfig]):
         dmax = c.force_rate_n_s * self.sim.dt
         self.force_cmd += min(max(wanted - self.force_cmd, -dmax), dmax)
 
-    def _track_outcome(self) -> None:
+    def _track_outcome(self, now: int) -> None:
+        """The task's outcome so far. Held times count wall time (a real robot keeps real time:
+        when this machine drops physics steps, the object is still in the hand between the states
+        before and after), and simulated time beside it (`*_sim_s`)."""
         sim = self.sim
         o = self.outcome
+        sim_dt = 1.0 / self.config.state_rate_hz
+        wall_dt = sim_dt if self._last_outcome_ns is None else min((now - self._last_outcome_ns) / 1e9, 1.0)
+        self._last_outcome_ns = now
         z = float(sim.object_pos("cylinder")[2])
         lift = z - self._z0["cylinder"]
         contacts = sim.object_contacts("cylinder")
@@ -162,14 +170,16 @@ class RobotService(Service[RobotConfig]):
             o["grasped"] = 1.0
         o["lifted_m"] = max(o["lifted_m"], lift)
         if lift > LIFT_MIN_M and contacts >= 2:
-            o["held_s"] += 1.0 / self.config.state_rate_hz
+            o["held_s"] += wall_dt
+            o["held_sim_s"] += sim_dt
         if o["lifted_m"] > LIFT_MIN_M and lift < -0.01 and self.gesture == "power":
             o["dropped"] = 1.0
         if o["lifted_m"] > LIFT_MIN_M:  # a state, not a latch: knocked off later, it reads 0 again
             o["released_on_pedestal"] = float(abs(lift) < 0.01 and contacts == 0)
         tips = sim.fingertip_forces()
         if self.gesture == "pinch" and min(tips["index"], tips["thumb"]) > PINCH_CONTACT_N:
-            o["pinch_held_s"] += 1.0 / self.config.state_rate_hz
+            o["pinch_held_s"] += wall_dt
+            o["pinch_held_sim_s"] += sim_dt
         if float(sim.object_pos("cube")[2]) < self._z0["cube"] - 0.01:  # off its pedestal
             o["cube_dropped"] = 1.0
 

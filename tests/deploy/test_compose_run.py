@@ -108,7 +108,7 @@ def test_compose_runs_the_main_job_in_containers_and_leaves_nothing_behind(tmp_p
         api.wait(20)
     assert _left_over(env) == {"containers": [], "volumes": [], "networks": []}
     outcome = report["outcome"]
-    assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 9.0, outcome
+    assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 15.0, outcome
     assert not outcome["dropped"] and outcome["released_on_pedestal"], outcome
     assert report["latency"]["end_to_end_ms"]["n"] > 100
 

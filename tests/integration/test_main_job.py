@@ -92,7 +92,7 @@ def test_grasp_lift_hold_release_survives_tracker_kills(tmp_path, trained_models
     assert (
         robot["grasped"] == 1.0
         and robot["lifted_m"] >= 0.05
-        and robot["held_s"] >= 9  # of ~20 s lifted; a loaded machine drops simulation steps, counts less
+        and robot["held_s"] >= 15  # of ~20 s lifted (wall time)
         and robot["dropped"] == 0.0
     )
     # the report's figures are there (their values are for `myolink up --json` on a quiet machine)

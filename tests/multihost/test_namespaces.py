@@ -154,8 +154,8 @@ def offset_errors_us(recording: Path) -> dict[str, dict[str, float]]:
 
 def _check_task(result: dict[str, dict]) -> dict:
     outcome = result["robot"]["outcome"]
-    # held: of ~20 s lifted (lift 8 s + hold 12 s); a loaded machine drops simulation steps and counts less
-    assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 9.0, outcome
+    # held: of ~20 s lifted (lift 8 s + hold 12 s), in wall time
+    assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 15.0, outcome
     assert not outcome["dropped"], outcome
     report = result["sensing"]  # the recorder's host reports tracking and latency from its recording
     assert report["tracking"]["joint_rmse_deg"]["mean"] < 5.0, report["tracking"]
