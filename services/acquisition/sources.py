@@ -7,7 +7,9 @@ ticks, so the achieved rate is exact however the loop is scheduled.
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Iterator
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -104,7 +106,9 @@ class SyntheticSource:
     def due(self, now_ns: int) -> Iterator[Out]:
         bs = self.cfg.block_size
         available = int((now_ns - self.t0_ns) * self.fs // 1e9) + 1
+        before = self.emitted
         self._skip_backlog(available)
+        yield from self._cues_skipped(before, self.emitted)
         while self.emitted + bs <= available:
             samples, frames = self._take(bs)
             last = self.emitted + bs - 1
@@ -122,6 +126,15 @@ class SyntheticSource:
             for fr in frames:
                 yield from self._imu(fr)
                 yield from self._cue(fr)
+
+    def _cues_skipped(self, start: int, end: int) -> Iterator[Out]:
+        """The calibration cues that fell in samples a skip dropped, sent now: a little late, but
+        the posture's samples are still the newest the arm tracker has (a starved moment at the
+        end of a calibration posture once cost a whole run its calibration)."""
+        per_frame = self.fs / self.op.imu_rate_hz
+        for k in range(math.ceil(start / per_frame), math.ceil(end / per_frame)):
+            t = k / self.op.imu_rate_hz
+            yield from self._cue(SimpleNamespace(t_s=t, onset_s=self.op.script.onset_s(t), index=k))
 
     def _imu(self, fr) -> Iterator[Out]:
         stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)

@@ -69,6 +69,10 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         with self._lock:
             missing = [s for s in SEGMENTS if not self._history[s]]
             if missing:
+                self.bus.counters.add("capture_refused")
+                self.log.warning(
+                    "calibration posture %d not captured: no IMU data from %s", posture, ", ".join(missing)
+                )
                 return {"captured": False, "error": f"no IMU data from {', '.join(missing)}"}
             self._captured[posture] = {s: mean_rotation(list(self._history[s])) for s in SEGMENTS}
         self.log.info("captured calibration posture %d", posture)

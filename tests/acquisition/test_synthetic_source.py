@@ -68,3 +68,16 @@ def test_no_backlog_limit_delivers_every_sample():
     src.start(T0)
     blocks, imus = collect(src, T0 + 1000 * MS)
     assert src.skipped == 0 and len(blocks) == 200 and len(imus) == 100
+
+
+def test_a_calibration_cue_inside_a_skipped_stretch_is_still_sent():
+    """Calibration posture 0 ends at 3 s (its cue is due at 2.9 s). A reader starved from 2.5 s
+    to 3.5 s skips those samples, and the cue with them, unless the skip sends it."""
+    src = SyntheticSource(AcquisitionConfig())
+    src.start(T0)
+    cues = []
+    for ms in [*range(0, 2500, 5), *range(3500, 8500, 5)]:  # nothing between 2.5 and 3.5 s
+        cues += [msg for stream, msg in src.due(T0 + ms * MS) if stream == streams.CUE]
+    assert src.skipped > 0
+    assert [c.posture for c in cues] == [0, 1]  # posture 1's cue is due at 6.9 s
+    assert 2.9e9 <= cues[0].header.stamp_ns - T0 < 3.0e9  # stamped when it was due
