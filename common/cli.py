@@ -234,10 +234,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """The `up` summary of a recorded run, from the recording alone (compose, several hosts)."""
     from common.run_report import summary_of_recording
 
-    try:
-        summary = summary_of_recording(args.file)
-    except ValueError as e:
-        raise UserError(str(e)) from None
+    summary = summary_of_recording(args.file)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

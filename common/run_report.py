@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from common import streams
+from common.errors import UserError
 from common.mcap_io import McapReader
 from common.registry import command_modules
 
@@ -42,7 +43,7 @@ def summary_of_recording(path: str | Path) -> dict[str, Any]:
             last[health.service] = health
             rig = m.key.split("/")[1]
     if not last:
-        raise ValueError(f"{path}: no health messages: not a recording of myolink services")
+        raise UserError(f"{path}: no health messages: not a recording of myolink services")
     services = {
         name: {
             "status": h.status,
