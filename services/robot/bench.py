@@ -1,8 +1,11 @@
-"""`myolink bench robot`: simulation step + control time per 1 kHz tick (this machine, no bus).
+"""`myolink bench robot`: simulation + control time per 1 ms of simulated time (this machine, no bus).
 
 The robot steps the synthetic operator's reach–grasp–lift scenario, targets at 100 Hz as the arm
 tracker sends them, so the figure includes the contacts of a real grasp (a hand in free air
-steps about twice as fast). The mujoco share is reported apart from our own control code.
+steps about twice as fast). It wakes as the service does, every `steps_per_wake` physics steps;
+each wake-up's time is divided by its steps, so figures with different wake-up sizes compare
+(`--steps-per-wake 1` is the 1 kHz Python loop). The mujoco share is reported apart from our
+own control code.
 """
 
 from __future__ import annotations
@@ -15,14 +18,19 @@ from tqdm import tqdm
 from common.stats import summary
 
 
-def bench_robot(n: int = 0, target_noise_deg: float = 0.0, seed: int = 0) -> dict:
+def bench_robot(
+    n: int = 0, target_noise_deg: float = 0.0, seed: int = 0, steps_per_wake: int | None = None
+) -> dict:
     """`n` > 0 stops after n ticks (a quick check); 0 steps the scenario to the end of its release.
 
     `target_noise_deg` adds white noise to each 100 Hz joint target (and 10× that, in per cent,
     to the grasp force), to see how the grasp stands a noisy tracker: the result then also
     holds each phase's peak grasp force (the fingertips' contact forces summed) and whether the cylinder was lifted."""
     from common.world.scenario import Script, load_scenario
+    from services.robot.config import RobotConfig
     from services.robot.sim import RobotSim
+
+    nstep = steps_per_wake or RobotConfig().steps_per_wake
 
     sim = RobotSim()
     scenario = load_scenario("reach_grasp_lift")
@@ -30,34 +38,36 @@ def bench_robot(n: int = 0, target_noise_deg: float = 0.0, seed: int = 0) -> dic
     names = [p.name for p in scenario.phases]
     end_s = script.starts[names.index("release") + 1]
     ticks = round(end_s / sim.dt) if n <= 0 else min(n, round(end_s / sim.dt))
-    step_us = np.zeros(ticks)
-    physics_us = np.zeros(ticks)
-    phase = np.zeros(ticks, int)
+    wakes = ticks // nstep
+    step_us = np.zeros(wakes)  # per wake-up, divided by its steps
+    physics_us = np.zeros(wakes)
+    phase = np.zeros(wakes, int)
     rng = np.random.default_rng(seed)
     noise_rad = np.deg2rad(target_noise_deg)
     peak_n = np.zeros(len(names))
     z0 = float(sim.object_pos("cylinder")[2])
     lifted_m = 0.0
-    for k in tqdm(range(ticks), desc="robot bench", unit="tick", mininterval=1.0, leave=False):
+    for w in tqdm(range(wakes), desc="robot bench", unit="wake", mininterval=1.0, leave=False):
+        k = w * nstep
         state = script.evaluate(np.array([k * sim.dt]))
         i = int(state.phase_index[0])
         t0 = time.perf_counter_ns()
-        if k % 10 == 0:  # the arm tracker's 100 Hz targets
+        if k % 10 < nstep:  # the arm tracker's 100 Hz targets
             sim.reference.update(state.q[0] + noise_rad * rng.standard_normal(7), sim.time)
         force = float(state.force_n[0])
         if force > 0 and noise_rad:
             force = max(force * (1 + 10 * noise_rad * rng.standard_normal()), 0.0)
-        sim.step(scenario.phases[i].gesture, force)
-        step_us[k] = (time.perf_counter_ns() - t0) / 1e3
-        physics_us[k] = sim.physics_ns / 1e3
-        if k % 10 == 0:  # outside the timed part
+        sim.step(scenario.phases[i].gesture, force, nstep=nstep)
+        step_us[w] = (time.perf_counter_ns() - t0) / 1e3 / nstep
+        physics_us[w] = sim.physics_ns / 1e3 / nstep
+        if k % 10 < nstep:  # outside the timed part
             peak_n[i] = max(peak_n[i], sum(sim.fingertip_forces().values()))
             lifted_m = max(lifted_m, float(sim.object_pos("cylinder")[2]) - z0)
-        phase[k] = i
+        phase[w] = i
     total = summary(step_us, "us")
     total["real_time_factor_p50"] = round(1000.0 / total["p50_us"], 2)
     per_phase = {
-        names[i]: {"ticks": int((phase == i).sum()), "p50_us": round(float(np.median(step_us[phase == i])), 1),
+        names[i]: {"ticks": int((phase == i).sum()) * nstep, "p50_us": round(float(np.median(step_us[phase == i])), 1),
                    "p99_us": round(float(np.percentile(step_us[phase == i], 99)), 1)}
         for i in np.unique(phase)
     }  # fmt: skip
@@ -67,6 +77,8 @@ def bench_robot(n: int = 0, target_noise_deg: float = 0.0, seed: int = 0) -> dic
         "control_p50_us": round(float(np.median(step_us - physics_us)), 1),
         "per_phase": per_phase,
         "timestep_ms": sim.dt * 1e3,
+        "steps_per_wake": nstep,
+        "note": "per 1 ms of simulated time: each wake-up's time divided by its physics steps",
         "grasp": {
             "target_noise_deg": target_noise_deg,
             "seed": seed,

@@ -14,8 +14,14 @@ FLAGS = ("grasped", "dropped", "released_on_pedestal", "cube_dropped")
 
 
 def register(cli: CommandLine) -> None:
-    p = cli.bench.add_parser("robot", help="robot simulation step + control per 1 kHz tick")
-    p.add_argument("--n", type=int, default=0, help="stop after N ticks (default: the whole scenario)")
+    p = cli.bench.add_parser("robot", help="robot simulation + control per 1 ms of simulated time")
+    p.add_argument("--n", type=int, default=0, help="stop after N ms (default: the whole scenario)")
+    p.add_argument(
+        "--steps-per-wake",
+        type=int,
+        default=None,
+        help="physics steps per wake-up of the loop (default: the robot's config; 1 = a 1 kHz Python loop)",
+    )
     p.add_argument("--target-noise-deg", type=float, default=0.0, help="white noise on each joint target")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -75,8 +81,15 @@ def summary_lines(summary: dict) -> list[str]:
         lines.append(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
                      f"dropped {o['dropped']}, back on its pedestal {o['released_on_pedestal']}; "
                      f"cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
-    if summary.get("tracking"):
-        lines.append(f"  joint tracking RMSE {summary['tracking']['joint_rmse_deg']['mean']:.2f}°")
+    if (summary.get("tracking") or {}).get("joint_rmse_deg"):
+        t = summary["tracking"]
+        rmse = t["joint_rmse_deg"]["mean"]
+        lines.append(
+            f"  joint tracking RMSE {rmse:.2f}° once engaged ({t['engage_s']:.1f} s to reach the operator; "
+            f"{t['joint_rmse_with_engage_deg']['mean']:.2f}° with that move)"
+            if rmse is not None
+            else "  joint tracking: the arm never reached the operator"
+        )
     if summary.get("force"):
         f = summary["force"]
         lines.append(
@@ -108,7 +121,7 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
               f"traced {result['steps_traced']} steps to {result['trace']}: power-grasp peak {result['power_peak_n']:.1f} N "
               f"at {result['power_peak_t_s']:.3f} s ({result['peak_link']}), peak desired {result['power_peak_desired_n']:.1f} N")  # fmt: skip
         return 0
-    result = bench_robot(args.n, args.target_noise_deg, args.seed)
+    result = bench_robot(args.n, args.target_noise_deg, args.seed, args.steps_per_wake)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

@@ -4,7 +4,10 @@ from common.service import ServiceConfig
 
 
 class RobotConfig(ServiceConfig):
-    rate_hz: float = 1000.0  # control and physics, 1 ms per step
+    rate_hz: float = 1000.0  # physics and the joint servos (in MuJoCo), 1 ms per step
+    # physics steps per wake-up of the loop (Python's share: inputs, setpoints, the grasp force
+    # loop): 2 → the loop wakes at 500 Hz; 1 is the old 1 kHz Python loop
+    steps_per_wake: int = 2
     state_rate_hz: float = 100.0
     scene_rate_hz: float = 20.0  # robot/scene: body poses for viewers (Foxglove's 3D panel)
     max_target_age_ms: float = 100.0  # older joint targets: hold position and damp

@@ -1,12 +1,15 @@
 """Joint and grasp control at 1 kHz (pure, on MuJoCo's model and data; docs/algorithms.md).
 
-Arm: τ = Kp(q* − q) + Kd(q̇* − q̇) + g(q) + f(q̇*), the gravity and Coriolis terms from MuJoCo's
-bias forces, friction compensated with a smoothed sign of the commanded velocity, torques
-clamped to the motor limits (and flagged). Targets arriving at 100 Hz are extrapolated by one
-period at most, so the 1 kHz reference is smooth without adding delay.
+Arm: τ = Kp(q* − q) + Kd(q̇* − q̇) + g(q) + f(q̇*) + τ_payload, friction compensated with a
+smoothed sign of the commanded velocity, the sum clamped to the motor limits (and flagged).
+The PD runs in MuJoCo's C core as joint servos, every 1 ms physics step, and gravity as
+MuJoCo's gravity compensation; Python sets each servo's setpoint, which also carries the
+velocity and feed-forward terms (`servo_setpoint`), once per wake-up of the robot's loop.
+Targets arriving at 100 Hz are extrapolated by one period at most, so the reference is smooth
+without adding delay.
 Hand: a PD to the gesture's preset posture (power: four fingers; pinch: thumb + index; open),
 plus the grasp force λ pressing each active fingertip towards the grasp centre through its
-Jacobian: τᵢ = Jᵢᵀ λᵢ Lᵢ/‖Lᵢ‖ with Lᵢ from the fingertip to the centre.
+Jacobian: τᵢ = Jᵢᵀ λᵢ Lᵢ/‖Lᵢ‖ with Lᵢ from the fingertip to the centre (`hand_servo`).
 """
 
 from __future__ import annotations
@@ -15,14 +18,16 @@ import numpy as np
 
 from common.arm_model import VELOCITY_LIMIT_RAD_S
 from services.robot.mjcf import (
-    FINGER_TORQUE_NM,
+    ARM_KD,
+    ARM_KP,
     FINGERS,
+    HAND_KP,
     JOINT_RANGE_RAD,
     TORQUE_LIMIT_NM,
 )
 
-KP = np.array([400, 400, 200, 200, 60, 60, 30.0])
-KD = np.array([40, 40, 20, 20, 5, 5, 3.0])
+KP = np.array(ARM_KP)
+KD = np.array(ARM_KD)
 FRICTION_NM = 0.3  # the model's joint frictionloss
 POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring, thumb)
     "open": np.array([0.0] * 12 + [0.0, -0.2, 0.0, 0.0]),  # thumb lifted clear of the object
@@ -31,7 +36,6 @@ POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring
     "pinch": np.array([-0.092, 0.293, 0.691, 0.848] + [0.0] * 8 + [-0.174, -0.2, 0.112, 0.401]),
 }
 ACTIVE = {"power": FINGERS, "pinch": ("index", "thumb"), "open": (), "rest": ()}
-HAND_KP, HAND_KD = 0.6, 0.02
 GRASP_KP = (
     HAND_KP  # a softer spring (0.05) tracked force better but let the cylinder slip under the live estimate
 )
@@ -164,36 +168,39 @@ class Reference:
         return clip(self.last + self.v * s, JOINT_LO, JOINT_HI), self.v
 
 
-def arm_torque(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, bias: np.ndarray,
-               damp_only: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    if damp_only:
-        tau = -KD * qd + bias
-    else:
-        tau = KP * (q_ref - q) + KD * (qd_ref - qd) + bias + FRICTION_NM * np.tanh(qd_ref / 0.05)
-    clamped = np.abs(tau) > TORQUE_LIM
-    return clip(tau, -TORQUE_LIM, TORQUE_LIM), clamped
+def servo_setpoint(q_ref: np.ndarray, qd_ref: np.ndarray, kp: np.ndarray, kd: np.ndarray | float,
+                   feedforward_nm: np.ndarray | float = 0.0) -> np.ndarray:  # fmt: skip
+    """The setpoint of a MuJoCo servo (force = kp·ctrl − kp·q − kd·q̇) that applies
+    kp(q* − q) + kd(q̇* − q̇) + τ_ff: ctrl = q* + (kd·q̇* + τ_ff) / kp."""
+    return q_ref + (kd * qd_ref + feedforward_nm) / kp
 
 
-def hand_torque(q: np.ndarray, qd: np.ndarray, gesture: str, force_n: float, tip_jac: np.ndarray,
-                tip_pos: np.ndarray, centre: np.ndarray, bias: np.ndarray,
-                finger_scale: np.ndarray = ONE_PER_FINGER, posture: np.ndarray | None = None,
-                push_n: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
-    """16 finger torques. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
-    four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `finger_scale` (4,) scales each
-    finger's posture spring and push (the crush guard), gravity compensation untouched.
-    `posture` is the (rate-limited) posture reference, the gesture's preset by default; `push_n`
-    (4,) each finger's push from the force loop, an even share of `force_n` by default."""
+def arm_setpoint(q_ref: np.ndarray, qd_ref: np.ndarray, payload_nm: np.ndarray) -> np.ndarray:
+    """The arm servos' setpoints: PD to the reference, friction and the payload fed forward."""
+    return servo_setpoint(q_ref, qd_ref, KP, KD, FRICTION_NM * np.tanh(qd_ref / 0.05) + payload_nm)
+
+
+def hand_servo(gesture: str, force_n: float, tip_jac: np.ndarray, tip_pos: np.ndarray, centre: np.ndarray,
+               finger_scale: np.ndarray = ONE_PER_FINGER, posture: np.ndarray | None = None,
+               push_n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The 16 finger servos' (setpoint, gain): a posture spring towards `posture` (the gesture's
+    preset by default), softened on force-controlled fingers, both scaled per finger by
+    `finger_scale` (the crush guard), plus each active fingertip's push towards the grasp centre
+    through its Jacobian. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
+    four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `push_n` (4,) each finger's push
+    from the force loop, an even share of `force_n` by default. Damping (HAND_KD) and gravity
+    are the servos' own, in MuJoCo."""
     target = POSTURES.get(gesture, POSTURES["rest"]) if posture is None else posture
     active = ACTIVE_MASK.get(gesture, NO_FINGER)
     grasping = force_n > 0 and active.any()
-    kp = GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP
-    tau = kp * np.repeat(finger_scale, 4) * (target - q) - HAND_KD * qd + bias
-    if grasping:
-        L = centre - tip_pos
-        n = np.sqrt((L * L).sum(axis=1))
-        per_finger = force_n / active.sum() * active if push_n is None else push_n * active
-        # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
-        scale = np.where(n > 1e-6, per_finger * finger_scale / np.maximum(n, 1e-6), 0.0)
-        push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
-        tau += np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
-    return clip(tau, -FINGER_TORQUE_NM, FINGER_TORQUE_NM)
+    gain = (GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP) * np.repeat(finger_scale, 4)
+    if not grasping:
+        return target, gain
+    L = centre - tip_pos
+    n = np.sqrt((L * L).sum(axis=1))
+    per_finger = force_n / active.sum() * active if push_n is None else push_n * active
+    # a tip at the centre itself (n ≈ 0) gets no push rather than a division by zero
+    scale = np.where(n > 1e-6, per_finger * finger_scale / np.maximum(n, 1e-6), 0.0)
+    push = L * scale[:, None]  # (4, 3) force on each tip, towards the centre
+    push_nm = np.matmul(tip_jac.transpose(0, 2, 1), push[:, :, None]).reshape(-1)
+    return servo_setpoint(target, 0.0, gain, 0.0, push_nm), gain

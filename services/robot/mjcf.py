@@ -30,6 +30,15 @@ BASE_POS = (0.0, 0.0, 0.9)
 FINGERS = ("index", "middle", "ring", "thumb")
 FINGER_LINKS_M = (0.054, 0.0384, 0.0444)  # Allegro proximal, medial, distal (+ tip sphere)
 FINGER_TORQUE_NM = 0.7
+# The joint servos' gains (N·m/rad, N·m·s/rad): arm per joint, fingers all alike. The arm's PD
+# and the hand's posture spring run as MuJoCo actuators, every physics step, in C.
+ARM_KP = (400, 400, 200, 200, 60, 60, 30.0)
+ARM_KD = (40, 40, 20, 20, 5, 5, 3.0)
+HAND_KP, HAND_KD = 0.6, 0.02
+# Every robot body's weight is carried by gravity compensation in MuJoCo's step (`gravcomp`),
+# routed through the joints' actuators (`actuatorgravcomp`), so the motor limits bound it too.
+GRAVCOMP = 'gravcomp="1"'
+FINGER_FRC = f'actuatorfrcrange="{-FINGER_TORQUE_NM} {FINGER_TORQUE_NM}"'
 # Each finger link carries a touch sensor (a tactile skin, as on sensorised Allegro hands): the
 # normal force of every contact within its site, summed in MuJoCo's C core each step. In a power
 # grasp the cylinder rests on the links as much as on the tips, and what a real hand reports as
@@ -66,21 +75,21 @@ def _finger(name: str, pos, quat, spread_axis: str) -> str:
     l1, l2, l3 = FINGER_LINKS_M
     r = 0.0095
     return f"""
-<body name="{name}_base" pos="{_f(pos)}" quat="{_f(quat)}">
-  <joint name="{name}_j0" axis="{spread_axis}" range="-0.45 0.45" damping="0.05" armature="0.001"/>
+<body name="{name}_base" pos="{_f(pos)}" quat="{_f(quat)}" {GRAVCOMP}>
+  <joint name="{name}_j0" axis="{spread_axis}" range="-0.45 0.45" damping="0.05" armature="0.001" {FINGER_FRC}/>
   <!-- flush with the palm's face: standing 8 mm proud of it, the bases and the thumb post made a
        pocket that kept hold of a released cylinder and carried it off -->
   <geom type="box" pos="0 0 -0.008" size="0.01 0.012 0.008" mass="0.02" rgba=".2 .2 .2 1"/>
-  <body name="{name}_p" pos="0.012 0 0">
-    <joint name="{name}_j1" axis="0 -1 0" range="-0.2 1.6" damping="0.05" armature="0.001"/>
+  <body name="{name}_p" pos="0.012 0 0" {GRAVCOMP}>
+    <joint name="{name}_j1" axis="0 -1 0" range="-0.2 1.6" damping="0.05" armature="0.001" {FINGER_FRC}/>
     <geom type="capsule" fromto="0 0 0 {l1} 0 0" size="{r}" mass="0.04" rgba=".25 .25 .25 1"/>
     <site name="{name}_touch_p" type="capsule" fromto="0 0 0 {l1} 0 0" size="{TOUCH_R}" {TOUCH_SITE}/>
-    <body name="{name}_m" pos="{l1} 0 0">
-      <joint name="{name}_j2" axis="0 -1 0" range="-0.2 1.7" damping="0.04" armature="0.001"/>
+    <body name="{name}_m" pos="{l1} 0 0" {GRAVCOMP}>
+      <joint name="{name}_j2" axis="0 -1 0" range="-0.2 1.7" damping="0.04" armature="0.001" {FINGER_FRC}/>
       <geom type="capsule" fromto="0 0 0 {l2} 0 0" size="{r}" mass="0.03" rgba=".25 .25 .25 1"/>
       <site name="{name}_touch_m" type="capsule" fromto="0 0 0 {l2} 0 0" size="{TOUCH_R}" {TOUCH_SITE}/>
-      <body name="{name}_d" pos="{l2} 0 0">
-        <joint name="{name}_j3" axis="0 -1 0" range="-0.2 1.7" damping="0.03" armature="0.001"/>
+      <body name="{name}_d" pos="{l2} 0 0" {GRAVCOMP}>
+        <joint name="{name}_j3" axis="0 -1 0" range="-0.2 1.7" damping="0.03" armature="0.001" {FINGER_FRC}/>
         <geom type="capsule" fromto="0 0 0 {l3} 0 0" size="{r}" mass="0.02" rgba=".25 .25 .25 1"/>
         <geom name="{name}_tip" type="sphere" pos="{l3} 0 0" size="0.012" mass="0.01" rgba=".9 .9 .9 1"
               friction="1.5 0.02 0.001"/>
@@ -101,7 +110,7 @@ def hand_xml() -> str:
     # thumb: rotated 180° about x so its curl (towards its own +z) points back at the fingers (-z)
     thumb = _finger("thumb", (0.03, 0.0, 0.13), (0, 1, 0, 0), "0 0 1")
     return f"""
-<body name="palm" pos="0 0 0" childclass="hand">
+<body name="palm" pos="0 0 0" childclass="hand" {GRAVCOMP}>
   <geom type="box" pos="0.05 0 -0.012" size="0.05 0.048 0.012" mass="0.6" rgba=".3 .3 .35 1" friction="1.2 0.02 0.001"/>
   <geom type="box" pos="0.03 0 0.06" size="0.015 0.012 0.07" mass="0.1" rgba=".3 .3 .35 1"/>
   <site name="grasp_centre" pos="0.12 0 0.045" size="0.006"/>
@@ -123,8 +132,9 @@ def arm_xml() -> str:
         lo, hi = JOINT_RANGE_RAD[i]
         r = 0.05 if i < 3 else 0.04
         parts.append(
-            f'<body name="link{i + 1}" pos="{_f(pos)}" quat="{_f(quat)}">'
-            f'<joint name="j{i + 1}" axis="0 0 1" range="{lo} {hi}" damping="1.0" frictionloss="0.3" armature="0.05"/>'
+            f'<body name="link{i + 1}" pos="{_f(pos)}" quat="{_f(quat)}" {GRAVCOMP}>'
+            f'<joint name="j{i + 1}" axis="0 0 1" range="{lo} {hi}" damping="1.0" frictionloss="0.3" armature="0.05"'
+            f' actuatorfrcrange="{-TORQUE_LIMIT_NM[i]} {TORQUE_LIMIT_NM[i]}"/>'
             + (
                 f'<geom type="capsule" fromto="0 0 0 {_f(nxt)}" size="{r}" mass="{LINK_MASS_KG[i]}" rgba=".7 .72 .75 1"/>'
                 if math.hypot(*nxt) > 1e-6  # a zero-length DH link (a = d = 0) is a joint housing
@@ -132,17 +142,22 @@ def arm_xml() -> str:
             )
         )
         pos, quat = nxt, _quat_zx(off, alpha)
-    parts.append(f'<body name="flange" pos="{_f(pos)}" quat="{_f(quat)}">{hand_xml()}</body>')
+    parts.append(f'<body name="flange" pos="{_f(pos)}" quat="{_f(quat)}" {GRAVCOMP}>{hand_xml()}</body>')
     return "".join(parts) + "</body>" * len(DH)
 
 
 def actuators_xml() -> str:
+    """Joint-space PD servos in MuJoCo's C core: force = kp·ctrl − kp·q − kd·q̇, so ctrl is a
+    setpoint that also carries the velocity and feed-forward terms (control.py, `servo_setpoint`).
+    The hand's gains change with the grasp at run time (`RobotSim`); the joints' actuatorfrcrange
+    clamps the sum, gravity compensation included, at the motor limits."""
     arm = "".join(
-        f'<motor name="m{i + 1}" joint="j{i + 1}" ctrlrange="{-t} {t}" ctrllimited="true"/>'
-        for i, t in enumerate(TORQUE_LIMIT_NM)
+        f'<general name="m{i + 1}" joint="j{i + 1}" gainprm="{kp:g}" biastype="affine" biasprm="0 {-kp:g} {-kd:g}"/>'
+        for i, (kp, kd) in enumerate(zip(ARM_KP, ARM_KD, strict=True))
     )
     hand = "".join(
-        f'<motor name="{f}_m{k}" joint="{f}_j{k}" ctrlrange="{-FINGER_TORQUE_NM} {FINGER_TORQUE_NM}" ctrllimited="true"/>'
+        f'<general name="{f}_m{k}" joint="{f}_j{k}" gainprm="{HAND_KP:g}" biastype="affine" '
+        f'biasprm="0 {-HAND_KP:g} {-HAND_KD:g}"/>'
         for f in FINGERS
         for k in range(4)
     )
@@ -163,7 +178,7 @@ def robot_xml(objects: str = "") -> str:
   <default>
     <geom condim="4" solref="{SCENE_SOLREF_S} 1" friction="1 0.01 0.001"/>
     <!-- the robot's own geoms never collide with each other, only with the world and objects -->
-    <default class="robot"><geom contype="2" conaffinity="1"/>
+    <default class="robot"><geom contype="2" conaffinity="1"/><joint actuatorgravcomp="true"/>
       <!-- the hand's pads: their contacts take the hand's softness (priority), see HAND_SOLREF_S -->
       <default class="hand"><geom priority="1" solref="{HAND_SOLREF_S} 1" friction="1.2 0.02 0.001"/></default>
     </default>

@@ -1,7 +1,11 @@
 """The main job's task report, from its recording: outcome, tracking, force, latency (docs/architecture.md, "Testing").
 
 Joint tracking compares the robot's joints with the operator's true angles at the same source
-time (the robot state carries the applied joint target's origin stamp); force compares the hand's
+time (the robot state carries the applied joint target's origin stamp), from the moment the arm
+has first reached the operator (every joint within ENGAGED_DEG): until then the robot is on its
+way from its home pose to where the operator stands once the tracker has calibrated, a move of
+tens of degrees at the commanded speed limit, not a tracking error (`engage_s`, and the RMSE with
+that move in, `joint_rmse_with_engage_deg`, are reported beside it); force compares the hand's
 measured fingertip force with the operator's true grasp force while a power grasp is held, and
 with the controller's own desired force: during the constant-force hold (the paper's force
 accuracy, RMSE as % of the mean desired force) and at its peak over the whole grasp.
@@ -21,10 +25,11 @@ from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
 from common.world.operator import HOLD_SLOPE_N_S
 
 HOLD_PHASE = "hold_constant"  # the scenario's constant-force hold (the fatigue hold)
+ENGAGED_DEG = 2.0  # the arm has reached the operator once every joint is this close
 
 
 def task_report(recording: str | Path) -> dict:
-    truth_t, truth_q, hand_t, hand_f, hand_g, hand_p = [], [], [], [], [], []
+    truth_t, truth_q, truth_p, hand_t, hand_f, hand_g, hand_p = [], [], [], [], [], [], []
     states: list[RobotState] = []
     intents: list[HandIntent] = []
     for m in McapReader(recording).messages():
@@ -33,6 +38,7 @@ def task_report(recording: str | Path) -> dict:
             msg: ArmTruth = m.decode()
             truth_t.append(msg.header.stamp_ns)
             truth_q.append(msg.joint_rad)
+            truth_p.append(msg.phase)
         elif stream == streams.TRUTH_HAND.name:
             h: HandTruth = m.decode()
             hand_t.append(h.header.stamp_ns)
@@ -49,14 +55,7 @@ def task_report(recording: str | Path) -> dict:
         report["outcome_final_object_pos_m"] = last.object_pos_m
     tracked = [s for s in states if s.arm_command is not None and s.arm_mode == "tracking"]
     if tracked and truth_t:
-        tt, tq = np.array(truth_t), np.array(truth_q)
-        src = np.array([min(o.stamp_ns for o in s.arm_command.origin) for s in tracked])
-        idx = np.clip(np.searchsorted(tt, src), 0, len(tt) - 1)
-        err = np.rad2deg(np.array([s.joint_rad for s in tracked]) - tq[idx])
-        rmse = np.sqrt((err**2).mean(axis=0))
-        report["tracking"] = {
-            "joint_rmse_deg": {"mean": float(rmse.mean()), "per_joint": rmse.round(3).tolist()}
-        }
+        report["tracking"] = joint_tracking(tracked, np.array(truth_t), np.array(truth_q), truth_p)
     if states:
         speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
         report.setdefault("tracking", {})["max_joint_speed_ratio"] = float(speed.max())
@@ -110,6 +109,38 @@ def task_report(recording: str | Path) -> dict:
         "note": "transport and processing only; the features' own filter delays (50 ms MAV, 250 ms envelope, One-Euro) come on top",
     }
     return report
+
+
+def joint_tracking(tracked: list[RobotState], truth_t: np.ndarray, truth_q: np.ndarray,
+                   truth_phase: list[str]) -> dict:  # fmt: skip
+    """Joint RMSE of the tracked robot states against the operator's true angles at each
+    state's command source time: from engagement on (the headline), with the move to the
+    operator in, and per phase of the scenario (from engagement on)."""
+    src = np.array([min(o.stamp_ns for o in s.arm_command.origin) for s in tracked])
+    idx = np.clip(np.searchsorted(truth_t, src), 0, len(truth_t) - 1)
+    err = np.rad2deg(np.array([s.joint_rad for s in tracked]) - truth_q[idx])
+    near = np.flatnonzero(np.abs(err).max(axis=1) < ENGAGED_DEG)
+    first = int(near[0]) if len(near) else len(err)
+
+    def rmse(e: np.ndarray) -> dict:
+        r = np.sqrt((e**2).mean(axis=0))
+        return {"mean": float(r.mean()), "per_joint": r.round(3).tolist()}
+
+    out: dict = {
+        "engage_s": float((src[min(first, len(src) - 1)] - src[0]) / 1e9),
+        "joint_rmse_with_engage_deg": rmse(err),
+        "engaged_deg": ENGAGED_DEG,
+    }
+    if first == len(err):
+        out["joint_rmse_deg"] = {"mean": None, "per_joint": [], "note": "the arm never reached the operator"}
+        return out
+    out["joint_rmse_deg"] = rmse(err[first:])
+    phases = np.array(truth_phase)[idx[first:]] if len(truth_phase) == len(truth_t) else None
+    if phases is not None:
+        out["joint_rmse_deg_per_phase"] = {
+            str(p): round(rmse(err[first:][phases == p])["mean"], 3) for p in dict.fromkeys(phases.tolist())
+        }
+    return out
 
 
 def force_vs_desired(states: list[RobotState], truth_t: np.ndarray, truth_f: np.ndarray,

@@ -75,19 +75,23 @@ class RobotService(Service[RobotConfig]):
         with self._lock:
             self._intent, self._intent_new = msg, True
 
-    # -- the 1 kHz step ---------------------------------------------------------------------------
+    # -- the loop: 1 ms physics, a wake-up every steps_per_wake of them ------------------------
+    def loop_rate_hz(self) -> float:
+        return self.config.rate_hz / self.config.steps_per_wake
+
     def step(self, now: int) -> None:
         """Run as many 1 ms physics steps as wall time asks for (at most MAX_CATCH_UP), so the
-        simulation keeps real time even when the OS delays a tick on a loaded machine."""
+        simulation keeps real time even when the OS delays a wake-up on a loaded machine."""
         due = int((now - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
         if due > MAX_CATCH_UP:
             self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
             self._step_count += due - MAX_CATCH_UP
             due = MAX_CATCH_UP
-        for _ in range(max(due, 0)):
-            self._tick(now)
+        if due > 0:
+            self._advance(now, due)
 
-    def _tick(self, now: int) -> None:
+    def _advance(self, now: int, nstep: int) -> None:
+        """One wake-up: take the newest inputs, set the servos, step the physics `nstep` times."""
         c = self.config
         sim = self.sim
         with self._lock:
@@ -106,19 +110,21 @@ class RobotService(Service[RobotConfig]):
             # hold where the arm is now; re-taking the position every tick would leave only the
             # damping, and the arm would sink under the unmodelled weight of what it holds
             sim.reference.hold(sim.q, sim.time)
-        # the commanded position never moves faster than the joint limits (smooth recovery)
-        q_ref, qd_ref = sim.reference.at(sim.time)
-        self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step, self._max_step)
-        self._hand(intent, new_intent, now)
-        sim.step_to(self.q_cmd, qd_ref, self.gesture, self.force_cmd, hold=self.arm_mode == "hold")
-        self._step_count += 1
-        if self._step_count % self._steps_per_state == 0:
+        # the commanded position never moves faster than the joint limits (smooth recovery); the
+        # servos hold it over the wake-up's steps, so it stands for the middle of them
+        q_ref, qd_ref = sim.reference.at(sim.time + 0.5 * (nstep - 1) * sim.dt)
+        self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step * nstep, self._max_step * nstep)
+        self._hand(intent, new_intent, now, nstep)
+        sim.advance(self.q_cmd, qd_ref, self.gesture, self.force_cmd, self.arm_mode == "hold", nstep)
+        before, self._step_count = self._step_count, self._step_count + nstep
+        per_state = self._steps_per_state
+        if self._step_count // per_state != before // per_state:
             self._track_outcome(now)
             self._publish(now)
-            if self._step_count % (self._steps_per_state * self._states_per_scene) == 0:
+            if (self._step_count // per_state) % self._states_per_scene == 0:
                 self._publish_scene(now)
 
-    def _hand(self, intent: HandIntent | None, new: bool, now: int) -> None:
+    def _hand(self, intent: HandIntent | None, new: bool, now: int, nstep: int = 1) -> None:
         c = self.config
         age = self._intents.age_ns(now)
         holding = self.gesture in ("power", "pinch")
@@ -151,7 +157,7 @@ class RobotService(Service[RobotConfig]):
             self.hand_mode = "hold"
             # never release or crush: keep the grip at no less than f_min
             wanted = max(self.force_cmd, c.f_min_n) if holding else 0.0
-        dmax = c.force_rate_n_s * self.sim.dt
+        dmax = c.force_rate_n_s * self.sim.dt * nstep
         self.force_cmd += min(max(wanted - self.force_cmd, -dmax), dmax)
 
     def _track_outcome(self, now: int) -> None:

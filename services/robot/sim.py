@@ -1,4 +1,6 @@
-"""The simulated robot: MuJoCo model + data, one control step = one 1 ms physics step."""
+"""The simulated robot: MuJoCo model + data. Physics and the joint servos step at 1 ms in
+MuJoCo's C core; Python's control (setpoints, the grasp force loop, the payload) runs once per
+`advance`, which may step the physics several times (the robot service wakes every 2 ms)."""
 
 from __future__ import annotations
 
@@ -10,11 +12,12 @@ import numpy as np
 from services.robot.control import (
     FINGER_RATE_RAD_S,
     POSTURES,
+    TORQUE_LIM,
     CrushGuard,
     GraspForceLoop,
     Reference,
-    arm_torque,
-    hand_torque,
+    arm_setpoint,
+    hand_servo,
     step_posture,
 )
 from services.robot.mjcf import FINGERS, TOUCH_LINKS
@@ -51,9 +54,17 @@ class RobotSim:
         d = self.data
         self._arm_qpos, self._arm_qvel = d.qpos[_span(self.arm_q)], d.qvel[_span(self.arm_v)]
         self._hand_qpos, self._hand_qvel = d.qpos[_span(self.hand_q)], d.qvel[_span(self.hand_v)]
-        self._arm_bias, self._hand_bias = d.qfrc_bias[_span(self.arm_v)], d.qfrc_bias[_span(self.hand_v)]
+        self._arm_force = d.qfrc_actuator[_span(self.arm_v)]  # servo + gravity, after the motor limits
+        # Coriolis and centrifugal torques (MuJoCo's bias less the gravity its step compensates),
+        # fed forward: without them joint 1 passed its speed limit by 4 % on a fast move
+        self._arm_bias, self._arm_gravity = d.qfrc_bias[_span(self.arm_v)], d.qfrc_gravcomp[_span(self.arm_v)]
         self._finger_cols = [_span(self.hand_v[4 * i : 4 * i + 4]) for i in range(len(FINGERS))]
-        self._site_xpos, self._ctrl = d.site_xpos, d.ctrl
+        self._site_xpos = d.site_xpos
+        self._arm_ctrl, self._hand_ctrl = d.ctrl[:7], d.ctrl[7:]
+        # the finger servos' gains change with the grasp (softened spring, crush guard): their
+        # gain and position-bias entries, written in place (force = g·ctrl − g·q − kd·q̇)
+        self._hand_gain = m.actuator_gainprm[7:, 0]
+        self._hand_bias_kp = m.actuator_biasprm[7:, 1]
         # the touch sensors, FINGERS × TOUCH_LINKS (mjcf.sensors_xml), as a view: each finger's
         # measured force is the sum of its row, computed by MuJoCo in its step
         self._touch = d.sensordata[: len(FINGERS) * len(TOUCH_LINKS)].reshape(len(FINGERS), len(TOUCH_LINKS))
@@ -128,25 +139,22 @@ class RobotSim:
                 d.qpos[adr + 3 : adr + 7] = quat
         mujoco.mj_forward(self.model, d)
 
-    def step(self, gesture: str, force_n: float, hold: bool = False) -> None:
-        """One 1 ms step towards the reference's current point."""
-        q_ref, qd_ref = self.reference.at(self.time)
-        self._step(q_ref, qd_ref, gesture, force_n, hold)
+    def step(self, gesture: str, force_n: float, hold: bool = False, nstep: int = 1) -> None:
+        """`nstep` 1 ms steps towards the reference (its point at the middle of the steps)."""
+        q_ref, qd_ref = self.reference.at(self.time + 0.5 * (nstep - 1) * self.dt)
+        self.advance(q_ref, qd_ref, gesture, force_n, hold, nstep)
 
-    def step_to(
-        self, q_cmd: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float, hold: bool = False
-    ) -> None:
-        """One step towards an explicit (rate-limited) command with the reference's velocity."""
-        self._step(q_cmd, qd_ref, gesture, force_n, hold)
-
-    def _step(self, q_ref: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float, hold: bool) -> None:
+    def advance(self, q_cmd: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float,
+                hold: bool = False, nstep: int = 1) -> None:  # fmt: skip
+        """Set every servo for an explicit (rate-limited) command with the reference's velocity,
+        then step the physics `nstep` times (the servos act at each step, in C)."""
         d = self.data
+        dt = nstep * self.dt
         if hold:  # hold where the arm is and damp
-            q_ref, qd_ref = self.reference.last, NO_VELOCITY
-        tau, clamped = arm_torque(
-            self._arm_qpos, self._arm_qvel, q_ref, qd_ref, self._arm_bias + self._payload_tau
+            q_cmd, qd_ref = self.reference.last, NO_VELOCITY
+        self._arm_ctrl[:] = arm_setpoint(
+            q_cmd, qd_ref, self._payload_tau + self._arm_bias - self._arm_gravity
         )
-        self.last_tau, self.last_clamped = tau, clamped
         grasping = force_n > 0
         if grasping:  # the fingertip Jacobians and the grasp centre matter only for the push
             for i, cols in enumerate(self._finger_cols):
@@ -155,24 +163,26 @@ class RobotSim:
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
         if gesture != self._posture_of:  # on its way to this gesture's preset until it arrives
             posture = POSTURES.get(gesture, POSTURES["rest"])
-            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step)
+            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step * nstep)
             if (self.finger_ref == posture).all():
                 self._posture_of = gesture
         push = self.force_loop.update(
-            gesture, force_n, self._touch.sum(axis=1), self.dt, self._posture_of == gesture
+            gesture, force_n, self._touch.sum(axis=1), dt, self._posture_of == gesture
         )
-        hand = hand_torque(
-            self._hand_qpos, self._hand_qvel, gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites],
-            centre, self._hand_bias, self.crush_guard.scale, self.finger_ref, push,
+        self._hand_ctrl[:], gain = hand_servo(
+            gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites], centre,
+            self.crush_guard.scale, self.finger_ref, push,
         )  # fmt: skip
-        self._ctrl[:7] = tau
-        self._ctrl[7:] = hand
+        self._hand_gain[:] = gain
+        self._hand_bias_kp[:] = -gain
         t0 = time.perf_counter_ns()
-        mujoco.mj_step(self.model, d)
-        self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share of the tick (bench robot)
-        self.time += self.dt
-        self._steps += 1
-        if self._steps % GUARD_EVERY_STEPS == 0:  # the same reading robot/state publishes
+        mujoco.mj_step(self.model, d, nstep)
+        self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share (bench robot)
+        self.last_tau = self._arm_force.copy()
+        self.last_clamped = np.abs(self.last_tau) >= TORQUE_LIM - 1e-9
+        self.time += dt
+        before, self._steps = self._steps, self._steps + nstep
+        if self._steps // GUARD_EVERY_STEPS != before // GUARD_EVERY_STEPS:  # every 10 ms
             self.crushing = self.crush_guard.update(gesture, self._touch.sum(axis=1))
             self._update_payload(gesture)
 

@@ -40,7 +40,7 @@ def test_the_recorded_3d_scene_is_foxglove_s_and_matches_mujoco(tmp_path):
     for k in range(60):  # the arm moves, the fingers close: 60 frames of real physics
         q += rng.normal(0, 0.01, 7)
         for _ in range(10):
-            sim.step_to(q, np.zeros(7), "power", 5.0)
+            sim.advance(q, np.zeros(7), "power", 5.0)
         t = now_ns()
         msgs = [("myolink/r/robot/scene", RobotScene(header=Header(stamp_ns=t), bodies=viewer_scene.body_poses(sim.model, sim.data, names),
                                                   shapes=shapes if k % 20 == 0 else [], fingertip_force_n=sim.fingertip_forces(),

@@ -8,7 +8,7 @@ import pytest
 from common.messages import Header, RobotState
 from common.messages.header import Origin
 from services.robot.cli import loop_report
-from services.robot.report import HOLD_PHASE, force_vs_desired
+from services.robot.report import ENGAGED_DEG, HOLD_PHASE, force_vs_desired, joint_tracking
 
 MS = 1_000_000
 
@@ -72,3 +72,37 @@ def test_loop_report_divides_overruns_by_ticks_and_carries_the_floor():
     assert out["floor_overrun_rate"] == 0.0002
     bare = loop_report({}, None)
     assert bare["overrun_rate"] is None and bare["floor_overrun_rate"] is None
+
+
+def arm_state(t_ms: int, joint_deg: float) -> RobotState:
+    """A tracked robot state whose applied joint target came from IMUs measured at t_ms."""
+    s = state(t_ms, 0.0, 0.0, gesture="open")
+    s.joint_rad = [float(np.radians(joint_deg))] * 7
+    s.arm_command = Header(stamp_ns=t_ms * MS, origin=[Origin("sensors/imu", t_ms, t_ms * MS)])
+    return s
+
+
+def test_joint_rmse_counts_from_the_moment_the_arm_has_reached_the_operator():
+    t_ms = np.arange(0, 3000, 10)
+    truth_q = np.zeros((len(t_ms), 7))  # the operator stands still at 0°
+    phases = ["pre_reach" if t < 2000 else "reach" for t in t_ms]
+    # the robot comes from 30° in 1 s, then tracks 0.5° off
+    approach = [arm_state(k, 30.0 * (1 - k / 1000)) for k in range(0, 1000, 10)]
+    tracking = [arm_state(k, 0.5) for k in range(1000, 3000, 10)]
+    out = joint_tracking(approach + tracking, t_ms * MS, truth_q, phases)
+    first = next(k for k in range(0, 1000, 10) if 30.0 * (1 - k / 1000) < ENGAGED_DEG)
+    assert out["engage_s"] == pytest.approx(first / 1000)
+    assert out["joint_rmse_deg"]["mean"] == pytest.approx(
+        np.sqrt(np.mean([(30.0 * (1 - k / 1000)) ** 2 for k in range(first, 1000, 10)] + [0.25] * 200))
+    )
+    assert out["joint_rmse_with_engage_deg"]["mean"] > 5 * out["joint_rmse_deg"]["mean"]
+    assert out["joint_rmse_deg_per_phase"]["reach"] == pytest.approx(0.5)
+
+
+def test_an_arm_that_never_reaches_the_operator_has_no_engaged_rmse():
+    t_ms = np.arange(0, 1000, 10)
+    states = [arm_state(k, 10.0) for k in range(0, 1000, 10)]
+    out = joint_tracking(states, t_ms * MS, np.zeros((len(t_ms), 7)), ["reach"] * len(t_ms))
+    assert out["joint_rmse_deg"]["mean"] is None and out["joint_rmse_with_engage_deg"][
+        "mean"
+    ] == pytest.approx(10.0)

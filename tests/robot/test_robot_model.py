@@ -8,9 +8,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from services.robot.control import POSTURES, Reference, arm_torque, hand_torque
+from services.robot.config import RobotConfig
+from services.robot.control import FRICTION_NM, KD, KP, POSTURES, Reference, arm_setpoint, hand_servo
 from services.robot.mjcf import DH, FINGER_TORQUE_NM, TORQUE_LIMIT_NM, build
 from services.robot.sim import RobotSim
+
+NSTEP = RobotConfig().steps_per_wake  # physics steps per wake-up, as the service runs
+ONES = np.ones(4)
 
 
 def dh_flange(q: np.ndarray) -> np.ndarray:
@@ -50,9 +54,23 @@ def test_gravity_compensated_pd_holds_a_posture_under_load():
     assert np.rad2deg(np.abs(sim.q - q)).max() < 0.5
 
 
+def test_the_servos_apply_the_pd_with_its_feed_forward():
+    """MuJoCo's servo force for the setpoint equals Kp(q* − q) + Kd(q̇* − q̇) + friction + payload."""
+    sim = RobotSim()
+    rng = np.random.default_rng(1)
+    sim.data.qvel[sim.arm_v] = rng.uniform(-0.2, 0.2, 7)
+    q, qd = sim.q, sim.qd
+    q_ref, qd_ref, payload = q + rng.uniform(-0.01, 0.01, 7), rng.uniform(-0.5, 0.5, 7), rng.uniform(-1, 1, 7)
+    sim.data.ctrl[:7] = arm_setpoint(q_ref, qd_ref, payload)
+    mujoco.mj_forward(sim.model, sim.data)
+    want = KP * (q_ref - q) + KD * (qd_ref - qd) + FRICTION_NM * np.tanh(qd_ref / 0.05) + payload
+    assert np.allclose(sim.data.actuator_force[:7], want, rtol=1e-9, atol=1e-9)
+
+
 def test_torques_are_clamped_to_the_motor_limits_and_flagged():
-    tau, clamped = arm_torque(np.zeros(7), np.zeros(7), np.full(7, 3.0), np.zeros(7), np.zeros(7))
-    assert np.all(np.abs(tau) <= np.array(TORQUE_LIMIT_NM)) and clamped.all()
+    sim = RobotSim()
+    sim.advance(sim.q + 3.0, np.zeros(7), "open", 0.0)  # 3 rad off on every joint
+    assert np.all(np.abs(sim.last_tau) <= np.array(TORQUE_LIMIT_NM) + 1e-9) and sim.last_clamped.all()
 
 
 def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
@@ -70,13 +88,13 @@ def test_the_hand_grasps_lifts_and_places_the_cylinder_on_the_scenario():
     carry_err = []
     while t < end:
         st = script.evaluate(np.array([t]))
-        if round(t * 1000) % 10 == 0:
+        if round(t * 1000) % 10 < NSTEP:
             sim.reference.update(st.q[0], sim.time)
             if hold[0] <= t < hold[1]:
                 carry_err.append(np.abs(sim.q - st.q[0]))
-        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]))
+        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]), nstep=NSTEP)
         lifted = max(lifted, sim.object_pos("cylinder")[2] - z0)
-        t += 0.001
+        t += 0.001 * NSTEP
     assert lifted > 0.05
     # the cylinder's weight is fed forward: no joint sags under it (joint 7 sat 1.8° off before)
     assert np.rad2deg(np.max(carry_err)) < 0.2
@@ -107,14 +125,14 @@ def test_the_hand_pinches_the_cube_between_index_and_thumb_and_leaves_it_on_its_
     pinched, moved = [], 0.0
     while t < script.starts[names.index("rest")] + 2.5:
         st = script.evaluate(np.array([t]))
-        if round(t * 1000) % 10 == 0:
+        if round(t * 1000) % 10 < NSTEP:
             sim.reference.update(st.q[0], sim.time)
             if grasp_from <= t < release_at:
                 tips = sim.fingertip_forces()
                 pinched.append(min(tips["index"], tips["thumb"]) > 0.2)
-        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]))
+        sim.step(sc.phases[int(st.phase_index[0])].gesture, float(st.force_n[0]), nstep=NSTEP)
         moved = max(moved, float(np.linalg.norm(sim.object_pos("cube") - cube0)))
-        t += 0.001
+        t += 0.001 * NSTEP
     assert np.mean(pinched) > 0.95, "index and thumb both press on the cube through the pinch"
     assert moved < 0.02, f"the cube was pushed {moved * 100:.1f} cm"
     assert abs(sim.object_pos("cube")[2] - cube0[2]) < 0.005, "left on its pedestal"
@@ -135,11 +153,15 @@ def test_a_finger_past_its_crush_level_backs_off_and_recovers_once_the_force_fal
     for _ in range(10):
         guard.update("power", calm)
     assert (guard.scale == 1.0).all()
-    # the scale really reaches the finger's torques: a backed-off finger pushes less
-    q, qd, bias = POSTURES["power"] + 0.1, np.zeros(16), np.zeros(16)  # below the torque limits
+    # the scale really reaches the finger's servo: a backed-off finger pushes less
+    q = POSTURES["power"] + 0.1  # below the torque limits
     jac = np.tile(np.eye(3, 4), (4, 1, 1))
     tips, centre = np.zeros((4, 3)), np.array([0.0, 0.0, 0.05])
-    full = hand_torque(q, qd, "power", 1.0, jac, tips, centre, bias)
-    half = hand_torque(q, qd, "power", 1.0, jac, tips, centre, bias, np.array([1.0, 1.0, 1.0, 0.5]))
+
+    def servo_force(scale=ONES):  # what MuJoCo's servo applies at rest: gain·(ctrl − q)
+        ctrl, gain = hand_servo("power", 1.0, jac, tips, centre, scale)
+        return gain * (ctrl - q)
+
+    full, half = servo_force(), servo_force(np.array([1.0, 1.0, 1.0, 0.5]))
     assert np.abs(full).max() < FINGER_TORQUE_NM
     assert np.allclose(half[:12], full[:12]) and np.allclose(half[12:], 0.5 * full[12:])
