@@ -81,6 +81,12 @@ def summary_lines(summary: dict) -> list[str]:
         lines.append(f"  outcome: grasped {o['grasped']}, lifted {o['lifted_m'] * 100:.1f} cm, held {o['held_s']:.1f} s, "
                      f"dropped {o['dropped']}, back on its pedestal {o['released_on_pedestal']}; "
                      f"cube pinched {o['pinch_held_s']:.1f} s, dropped {o['cube_dropped']}")  # fmt: skip
+    cycles = summary.get("cycles") or []
+    for c in cycles if len(cycles) > 1 else []:
+        lines.append(f"  cycle {c['cycle']}{'' if c['complete'] else ' (cut short)'}: grasped {c['grasped']}, "
+                     f"lifted {c['lifted_m'] * 100:.1f} cm, held {c['held_s']:.1f} s, dropped {c['dropped']}, "
+                     f"back on its pedestal {c['released_on_pedestal']}; cube pinched {c['pinch_held_s']:.1f} s, "
+                     f"dropped {c['cube_dropped']}; objects put back {c['objects_reset']}")  # fmt: skip
     if (summary.get("tracking") or {}).get("joint_rmse_deg"):
         t = summary["tracking"]
         rmse = t["joint_rmse_deg"]["mean"]

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from common.service import ServiceConfig
+from services.robot.assistant import AssistantRules
 
 
 class RobotConfig(ServiceConfig):
@@ -16,3 +17,11 @@ class RobotConfig(ServiceConfig):
     k_h: float = 1.0  # desired grasp force = k_h · intent force
     force_rate_n_s: float = 40.0  # how fast the applied grasp force may change (smooth recovery)
     recovery_s: float = 0.5  # after stale intent while holding: a release must persist this long
+    # the lab assistant (assistant.py) puts displaced objects back on their marks between
+    # trials, once the hand has left them; false leaves the world as the robot left it
+    lab_assistant: bool = True
+    assistant_round_s: float = 1.0  # how often it looks
+    assistant_clear_m: float = 0.25  # the palm at least this far from the object
+
+    def assistant_rules(self) -> AssistantRules:
+        return AssistantRules(clear_m=self.assistant_clear_m)

@@ -23,6 +23,8 @@ from common.latency import analyse
 from common.mcap_io import McapReader
 from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
 from common.world.operator import HOLD_SLOPE_N_S
+from common.world.scenario import LIFT_MIN_M
+from services.robot.control import TOUCH_N
 
 HOLD_PHASE = "hold_constant"  # the scenario's constant-force hold (the fatigue hold)
 ENGAGED_DEG = 2.0  # the arm has reached the operator once every joint is this close
@@ -31,6 +33,8 @@ ENGAGED_DEG = 2.0  # the arm has reached the operator once every joint is this c
 def task_report(recording: str | Path) -> dict:
     truth_t, truth_q, truth_p, hand_t, hand_f, hand_g, hand_p = [], [], [], [], [], [], []
     states: list[RobotState] = []
+    state_log_ns: list[int] = []  # the recorder's receive times: one clock for states and truth
+    phase_log: list[tuple[int, str]] = []
     intents: list[HandIntent] = []
     for m in McapReader(recording).messages():
         _, stream = keys.stream_of(m.key)
@@ -45,8 +49,10 @@ def task_report(recording: str | Path) -> dict:
             hand_f.append(h.force_n)
             hand_g.append(h.gesture)
             hand_p.append(h.phase)
+            phase_log.append((m.log_time_ns, h.phase))
         elif stream == streams.ROBOT_STATE.name:
             states.append(m.decode())
+            state_log_ns.append(m.log_time_ns)
         elif stream == streams.HAND_INTENT.name:
             intents.append(m.decode())
     report: dict = {}
@@ -59,6 +65,8 @@ def task_report(recording: str | Path) -> dict:
     if states:
         speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
         report.setdefault("tracking", {})["max_joint_speed_ratio"] = float(speed.max())
+    if states and phase_log:
+        report["cycles"] = cycle_outcomes(states, np.array(state_log_ns), phase_log)
     if hand_t and intents:
         report["gesture"] = gesture_delays(np.array(hand_t), hand_g, intents)
     if states and hand_t:
@@ -140,6 +148,65 @@ def joint_tracking(tracked: list[RobotState], truth_t: np.ndarray, truth_q: np.n
         out["joint_rmse_deg_per_phase"] = {
             str(p): round(rmse(err[first:][phases == p])["mean"], 3) for p in dict.fromkeys(phases.tolist())
         }
+    return out
+
+
+def cycle_outcomes(
+    states: list[RobotState], state_ns: np.ndarray, phase_log: list[tuple[int, str]]
+) -> list[dict]:
+    """The task's outcome per cycle of a repeating scenario (a cycle starts where the operator's
+    phase returns to the scenario's first), from the recorded robot states (the recorder's
+    receive times, one clock for both): the cylinder grasped (a power grasp with two fingers
+    pressing), lifted, held (lifted and pressed, seconds), dropped while in the power grasp,
+    back on its pedestal once released (every state from the grasp's end until the lab
+    assistant's first reset, or the cycle's end); the cube pinched (index and thumb pressing,
+    seconds) and left on its pedestal; and how many objects the assistant put back."""
+    first = phase_log[0][1]
+    starts = [
+        t for k, (t, p) in enumerate(phase_log) if p == first and (k == 0 or phase_log[k - 1][1] != first)
+    ]
+    home = {name: pos[2] for name, pos in states[0].object_pos_m.items()}
+    dt = np.diff(state_ns, append=state_ns[-1]) / 1e9
+    out = []
+    for c, t0 in enumerate(starts):
+        t1 = starts[c + 1] if c + 1 < len(starts) else int(state_ns[-1]) + 1
+        idx = np.flatnonzero((state_ns >= t0) & (state_ns < t1))
+        if not len(idx):
+            continue
+        row = {"cycle": c, "start_s": (t0 - starts[0]) / 1e9, "complete": c + 1 < len(starts), "grasped": False, "lifted_m": 0.0, "held_s": 0.0,
+               "dropped": False, "released_on_pedestal": None, "pinch_held_s": 0.0, "cube_dropped": False,
+               "objects_reset": 0}  # fmt: skip
+        last_power, reset_at = None, None
+        for i in idx:
+            s = states[i]
+            lift = s.object_pos_m["cylinder"][2] - home["cylinder"]
+            pressing = sum(f > TOUCH_N for f in s.fingertip_force_n.values())
+            if "objects_reset" in s.flags:
+                row["objects_reset"] += 1
+                reset_at = i if reset_at is None else reset_at
+            if s.gesture == "power":
+                last_power = i
+                row["grasped"] |= pressing >= 2
+                row["lifted_m"] = max(row["lifted_m"], lift)
+                row["held_s"] += dt[i] if lift > LIFT_MIN_M and pressing >= 2 else 0.0
+                row["dropped"] |= row["lifted_m"] > LIFT_MIN_M and lift < -0.01
+            tips = s.fingertip_force_n
+            if s.gesture == "pinch" and min(tips.get("index", 0.0), tips.get("thumb", 0.0)) > TOUCH_N:
+                row["pinch_held_s"] += dt[i]
+            if reset_at is None:
+                row["cube_dropped"] |= s.object_pos_m["cube"][2] < home["cube"] - 0.01
+        if last_power is not None and row["lifted_m"] > LIFT_MIN_M:
+            after = [
+                i
+                for i in idx
+                if i > last_power and (reset_at is None or i < reset_at or reset_at < last_power)
+            ]
+            row["released_on_pedestal"] = bool(after) and all(
+                abs(states[i].object_pos_m["cylinder"][2] - home["cylinder"]) < 0.01 for i in after
+            )
+        row["lifted_m"] = round(row["lifted_m"], 4)
+        row["held_s"], row["pinch_held_s"] = round(row["held_s"], 2), round(row["pinch_held_s"], 2)
+        out.append(row)
     return out
 
 

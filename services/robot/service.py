@@ -19,10 +19,9 @@ from common.service import Service
 from common.world.scenario import LIFT_MIN_M
 from services.robot import viewer_scene
 from services.robot.config import RobotConfig
-from services.robot.control import ACTIVE, GRASP_LIMIT_N, VELOCITY_LIM, clip
+from services.robot.control import ACTIVE, GRASP_LIMIT_N, TOUCH_N, VELOCITY_LIM, clip
 from services.robot.sim import RobotSim
 
-PINCH_CONTACT_N = 0.2  # each of index and thumb, for the cube to count as pinched
 COMMAND_SPEED_SHARE = 0.8  # of each joint's velocity limit, for the rate-limited command
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
 
@@ -50,6 +49,8 @@ class RobotService(Service[RobotConfig]):
         self.arm_mode = self.hand_mode = "hold"
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
         self._states_per_scene = max(1, round(self.config.state_rate_hz / self.config.scene_rate_hz))
+        self._states_per_round = max(1, round(self.config.assistant_round_s * self.config.state_rate_hz))
+        self._rules = self.config.assistant_rules()
         self._scene_pub = self.bus.publisher(streams.ROBOT_SCENE)
         self._body_names = viewer_scene.body_names(self.sim.model)
         self._shapes = viewer_scene.shapes(self.sim.model)
@@ -60,6 +61,7 @@ class RobotService(Service[RobotConfig]):
                         "released_on_pedestal": 0.0, "pinch_held_s": 0.0, "cube_dropped": 0.0,
                         "held_sim_s": 0.0, "pinch_held_sim_s": 0.0}  # fmt: skip
         self._last_outcome_ns: int | None = None
+        self._release_judged = False  # the assistant has put the cylinder back since the last grasp
         self._flags: set[str] = set()
         self._recovering_since = 0
         self._started_ns = self.bus.clock()
@@ -119,10 +121,20 @@ class RobotService(Service[RobotConfig]):
         before, self._step_count = self._step_count, self._step_count + nstep
         per_state = self._steps_per_state
         if self._step_count // per_state != before // per_state:
+            if c.lab_assistant and (self._step_count // per_state) % self._states_per_round == 0:
+                self._assistant_round()
             self._track_outcome(now)
             self._publish(now)
             if (self._step_count // per_state) % self._states_per_scene == 0:
                 self._publish_scene(now)
+
+    def _assistant_round(self) -> None:
+        for name in self.sim.put_back_displaced(self._rules):
+            self.bus.counters.add("objects_reset")
+            self._flags.add("objects_reset")  # the report's per-cycle outcome reads up to here
+            self.log.info("lab assistant: %s put back on its mark", name)
+            if name == "cylinder":  # its outcome stands as the robot left it, until the next grasp
+                self._release_judged = True
 
     def _hand(self, intent: HandIntent | None, new: bool, now: int, nstep: int = 1) -> None:
         c = self.config
@@ -180,10 +192,13 @@ class RobotService(Service[RobotConfig]):
             o["held_sim_s"] += sim_dt
         if o["lifted_m"] > LIFT_MIN_M and lift < -0.01 and self.gesture == "power":
             o["dropped"] = 1.0
-        if o["lifted_m"] > LIFT_MIN_M:  # a state, not a latch: knocked off later, it reads 0 again
+        if self.gesture == "power":
+            self._release_judged = False
+        # a state, not a latch (knocked off later, it reads 0 again), until the assistant resets it
+        if o["lifted_m"] > LIFT_MIN_M and not self._release_judged:
             o["released_on_pedestal"] = float(abs(lift) < 0.01 and contacts == 0)
         tips = sim.fingertip_forces()
-        if self.gesture == "pinch" and min(tips["index"], tips["thumb"]) > PINCH_CONTACT_N:
+        if self.gesture == "pinch" and min(tips["index"], tips["thumb"]) > TOUCH_N:
             o["pinch_held_s"] += wall_dt
             o["pinch_held_sim_s"] += sim_dt
         if float(sim.object_pos("cube")[2]) < self._z0["cube"] - 0.01:  # off its pedestal

@@ -9,6 +9,7 @@ import time
 import mujoco
 import numpy as np
 
+from services.robot.assistant import AssistantRules, needs_reset
 from services.robot.control import (
     FINGER_RATE_RAD_S,
     POSTURES,
@@ -82,6 +83,12 @@ class RobotSim:
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, o.name): o.name for o in self.objects
         }
         mujoco.mj_forward(m, self.data)
+        # each object's mark (where the scenario expects it) and its free joint's addresses
+        self.home = {n: (d.xpos[b].copy(), d.xquat[b].copy()) for n, b in self.object_body.items()}
+        free = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{n}_free") for n in self.object_body}
+        self._free_adr = {n: (int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j])) for n, j in free.items()}
+        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self._robot_geoms = {g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == base}
         self.reference = Reference(self.q.copy())
         self.time = 0.0
         self._jac = np.zeros((3, m.nv))
@@ -125,6 +132,36 @@ class RobotSim:
 
     def object_quat(self, name: str) -> np.ndarray:
         return self.data.xquat[self.object_body[name]].copy()
+
+    def put_back_displaced(self, rules: AssistantRules) -> list[str]:
+        """The lab assistant's round (assistant.py): every object it would put back is set on
+        its mark, at rest; returns their names."""
+        d = self.data
+        palm = d.xpos[self._palm_body]
+        reset = []
+        for name, body in self.object_body.items():
+            qadr, vadr = self._free_adr[name]
+            home_pos, home_quat = self.home[name]
+            speed = float(np.linalg.norm(d.qvel[vadr : vadr + 3]))
+            if needs_reset(rules, d.xpos[body], d.xquat[body], home_pos, home_quat, speed,
+                           float(np.linalg.norm(palm - d.xpos[body])), self._touched_by_robot(name)):  # fmt: skip
+                d.qpos[qadr : qadr + 3], d.qpos[qadr + 3 : qadr + 7] = home_pos, home_quat
+                d.qvel[vadr : vadr + 6] = 0.0
+                reset.append(name)
+        if reset:
+            mujoco.mj_forward(self.model, d)
+        return reset
+
+    def _touched_by_robot(self, name: str) -> bool:
+        d = self.data
+        gid = next(g for g, n in self.object_geom.items() if n == name)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom1 == gid and c.geom2 in self._robot_geoms) or (
+                c.geom2 == gid and c.geom1 in self._robot_geoms
+            ):
+                return True
+        return False
 
     def set_state(self, arm_q, finger_q, objects: dict[str, tuple[list[float], list[float]]]) -> None:
         """Pose the model from a recorded state (for rendering): joints and object poses."""

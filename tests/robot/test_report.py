@@ -106,3 +106,45 @@ def test_an_arm_that_never_reaches_the_operator_has_no_engaged_rmse():
     assert out["joint_rmse_deg"]["mean"] is None and out["joint_rmse_with_engage_deg"][
         "mean"
     ] == pytest.approx(10.0)
+
+
+def scene_state(
+    t_ms: int, gesture: str, cylinder_z: float, tips: float, flags: tuple[str, ...] = ()
+) -> RobotState:
+    s = state(t_ms, 0.0, 0.0, gesture=gesture)
+    s.object_pos_m = {"cylinder": [0.6, 0.0, cylinder_z], "cube": [0.6, 0.4, 0.76]}
+    s.fingertip_force_n = {f: tips for f in ("index", "middle", "ring", "thumb")}
+    s.flags = list(flags)
+    return s
+
+
+def test_each_cycle_has_its_own_outcome_judged_before_the_assistant_puts_things_back():
+    from services.robot.report import cycle_outcomes
+
+    z0 = 0.80
+    # cycle 0: grasp, lift 9 cm for 2 s, set down on the pedestal; cycle 1: lifted, then the
+    # released cylinder lies on the table (z − 3 cm) until the assistant puts it back
+    one = ([scene_state(k, "open", z0, 0.0) for k in range(0, 500, 10)]
+           + [scene_state(k, "power", z0 + 0.09, 5.0) for k in range(500, 2500, 10)]
+           + [scene_state(k, "open", z0, 0.0) for k in range(2500, 3000, 10)])  # fmt: skip
+    two = ([scene_state(k, "power", z0 + 0.09, 5.0) for k in range(3000, 4000, 10)]
+           + [scene_state(k, "open", z0 - 0.03, 0.0) for k in range(4000, 4500, 10)]
+           + [scene_state(4500, "open", z0, 0.0, ("objects_reset",))]
+           + [scene_state(k, "open", z0, 0.0) for k in range(4510, 5000, 10)])  # fmt: skip
+    states = one + two
+    log_ns = np.array([s.header.stamp_ns for s in states])
+    phases = [
+        (0, "calibration_0"),
+        (1000 * MS, "reach"),
+        (3000 * MS + 30 * MS, "calibration_0"),
+        (3500 * MS, "reach"),
+    ]
+    cycles = cycle_outcomes(states, log_ns, phases)
+    assert [c["complete"] for c in cycles] == [True, False]
+    assert (
+        cycles[0]["grasped"]
+        and cycles[0]["released_on_pedestal"]
+        and cycles[0]["held_s"] == pytest.approx(2.0)
+    )
+    assert cycles[0]["lifted_m"] == pytest.approx(0.09) and cycles[0]["objects_reset"] == 0
+    assert cycles[1]["released_on_pedestal"] is False and cycles[1]["objects_reset"] == 1
