@@ -31,8 +31,12 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
 
     rate_hz: float = 100.0
     # > 0: run the loop thread under SCHED_FIFO at this priority (needs root or CAP_SYS_NICE;
-    # otherwise the service says so and runs as usual). For the 1 kHz loops on a busy machine.
+    # otherwise the service says so and runs as usual). For the 1 kHz loops on a busy machine,
+    # and only with a core to spare (`cpus`, README "A core for the robot").
     realtime_priority: int = 0
+    # the CPUs this service may run on (empty: any); with realtime_priority, give the robot a
+    # core the other services are kept off, or a realtime loop starves them
+    cpus: list[int] = []
 
 
 C = TypeVar("C", bound=ServiceConfig)
@@ -122,6 +126,8 @@ class Runner:
 
     def run(self) -> None:
         svc = self.service
+        if svc.config.cpus:
+            set_cpus(svc.config.cpus, svc.log)
         if svc.config.realtime_priority > 0:
             set_realtime(svc.config.realtime_priority, svc.log)
         next_health = 0
@@ -172,6 +178,19 @@ def set_realtime(priority: int, log: logging.Logger) -> bool:
         log.warning("realtime priority %d refused (%s): running at normal priority", priority, e)
         return False
     log.info("loop runs under SCHED_FIFO priority %d", priority)
+    return True
+
+
+def set_cpus(cpus: list[int], log: logging.Logger) -> bool:
+    """Pin the whole process (its zenoh threads too) to these CPUs."""
+    import os
+
+    try:
+        os.sched_setaffinity(0, cpus)
+    except (OSError, ValueError) as e:
+        log.warning("CPUs %s refused (%s): running on any", cpus, e)
+        return False
+    log.info("running on CPUs %s", cpus)
     return True
 
 
