@@ -17,7 +17,9 @@ print("ok" if ok else "refused", sorted(os.sched_getaffinity(0)))
 
 def probe(cpus: str) -> str:
     """In a child process: pinning the test runner itself would slow the rest of the suite."""
-    return subprocess.run([sys.executable, "-c", PROBE, cpus], capture_output=True, text=True, check=True).stdout
+    return subprocess.run(
+        [sys.executable, "-c", PROBE, cpus], capture_output=True, text=True, check=True
+    ).stdout
 
 
 def test_the_process_is_pinned_to_its_cpus():
