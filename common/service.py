@@ -37,6 +37,9 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     # the CPUs this service may run on (empty: any); with realtime_priority, give the robot a
     # core the other services are kept off, or a realtime loop starves them
     cpus: list[int] = []
+    # the process's nice value: below 0 (root or CAP_SYS_NICE) the scheduler wakes its loop
+    # sooner when the machine is busy, without the starvation risk of a realtime priority
+    nice: int = 0
 
 
 C = TypeVar("C", bound=ServiceConfig)
@@ -128,6 +131,8 @@ class Runner:
         svc = self.service
         if svc.config.cpus:
             set_cpus(svc.config.cpus, svc.log)
+        if svc.config.nice:
+            set_nice(svc.config.nice, svc.log)
         if svc.config.realtime_priority > 0:
             set_realtime(svc.config.realtime_priority, svc.log)
         next_health = 0
@@ -191,6 +196,19 @@ def set_cpus(cpus: list[int], log: logging.Logger) -> bool:
         log.warning("CPUs %s refused (%s): running on any", cpus, e)
         return False
     log.info("running on CPUs %s", cpus)
+    return True
+
+
+def set_nice(nice: int, log: logging.Logger) -> bool:
+    """The whole process's nice value (its zenoh threads too)."""
+    import os
+
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+    except OSError as e:
+        log.warning("nice %d refused (%s): running at %d", nice, e, os.getpriority(os.PRIO_PROCESS, 0))
+        return False
+    log.info("running at nice %d", nice)
     return True
 
 
