@@ -260,13 +260,15 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for name in ("tcp", "zenoh", "bus"):
+        for name in ("tcp", "zenoh", "zenoh_fifo", "zenoh_ring", "zenoh_poll", "bus"):
             r = result[name]
             print(
-                f"{name:<6} p50 {r['p50_us']:8.1f} µs  p90 {r['p90_us']:8.1f}  p99 {r['p99_us']:8.1f}  n {r['n']} lost {r['lost']}"
+                f"{name:<11} p50 {r['p50_us']:8.1f} µs  p90 {r['p90_us']:8.1f}  p99 {r['p99_us']:8.1f}  n {r['n']} lost {r['lost']}"
             )
         print(
-            f"bus/zenoh p50 {result['ratio_bus_vs_zenoh_p50']:.3f}   bus/tcp p50 {result['ratio_bus_vs_tcp_p50']:.3f}"
+            f"bus/zenoh p50 {result['ratio_bus_vs_zenoh_p50']:.3f}   bus/tcp p50 {result['ratio_bus_vs_tcp_p50']:.3f}   "
+            f"bus/zenoh at its best ({result['zenoh_fastest_style']}) p50 {result['ratio_bus_vs_zenoh_best_p50']:.3f} "
+            f"p99 {result['ratio_bus_vs_zenoh_best_p99']:.3f}"
         )
     return 0
 

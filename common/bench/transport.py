@@ -1,9 +1,13 @@
 """Closed-loop round trip between two processes: plain TCP vs bare zenoh vs our bus.
 
 One run, interleaved: each period sends one ping over each transport in turn (the order rotates)
-and waits for its echo, so all three see the same machine load. Payload: a float32 sEMG-like
+and waits for its echo, so all of them see the same machine load. Payload: a float32 sEMG-like
 block (default 8×50). TCP is the original system's transport; "zenoh" sends raw bytes through
-the same session the bus uses; "bus" adds msgspec encode/decode, header stamping and checks.
+the same session the bus uses, its reply taken by a callback that hands it to the waiting
+thread (the bus's own style); "zenoh_fifo" / "zenoh_ring" take it from a handler channel with a
+blocking `recv()` in the waiting thread itself, "zenoh_poll" by spinning on `try_recv()`: every
+receive style zenoh-python has, so the bus is compared with zenoh at its best; "bus" adds
+msgspec encode/decode, header stamping and checks.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ from common.supervisor import free_loopback_port
 
 RIG = "bench"
 PING_RAW, PONG_RAW = "bench/zenoh/ping", "bench/zenoh/pong"
+# the bare-zenoh receive styles, each on its own pair of keys (bench/zenoh/<style>/ping|pong)
+STYLES = ("fifo", "ring", "poll")
 # not in the stream table: the benchmark's own streams, never part of a deployment
 PING_BUS = Stream("bench/bus/ping", Probe, writer="bench")
 PONG_BUS = Stream("bench/bus/pong", Probe, writer="bench")
@@ -68,6 +74,11 @@ def echo_main(tcp_port: int, zenoh_endpoint: str) -> None:
             f"myolink/{RIG}/{PONG_RAW}", express=True, congestion_control=CC
         )
         bus.subscribe_raw(f"myolink/{RIG}/{PING_RAW}", lambda s: raw_pong.put(s.payload))
+        for style in STYLES:  # the echo side is the same callback for every style
+            pong = bus.session.declare_publisher(
+                f"myolink/{RIG}/bench/zenoh/{style}/pong", express=True, congestion_control=CC
+            )
+            bus.subscribe_raw(f"myolink/{RIG}/bench/zenoh/{style}/ping", lambda s, p=pong: p.put(s.payload))
         bus_pong = bus.publisher(PONG_BUS, express=True)
 
         def on_ping(msg: Probe) -> None:
@@ -161,10 +172,12 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
             return bus_wait.wait(timeout_s) == expected
 
         transports = {"tcp": tcp, "zenoh": zen, "bus": bus_rt}
+        for style in STYLES:
+            transports[f"zenoh_{style}"] = _ChannelRoundTrip(bus.session, style, raw_bytes, timeout_s)
         # routes take a moment to form: ping each until the first echo comes back
         deadline = time.monotonic() + 15
-        for fn in (zen, bus_rt):
-            while not fn(0) and time.monotonic() < deadline:
+        for name, fn in transports.items():
+            while name != "tcp" and not fn(0) and time.monotonic() < deadline:
                 pass
         rtts: dict[str, list[float]] = {k: [] for k in transports}
         lost = dict.fromkeys(transports, 0)
@@ -172,7 +185,7 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
         period = 1.0 / rate_hz
         next_t = time.perf_counter()
         for i in tqdm(range(warmup + n), desc="round trips", unit="rt", mininterval=1.0, file=sys.stderr):
-            order = names[i % 3 :] + names[: i % 3]
+            order = names[i % len(names) :] + names[: i % len(names)]
             for name in order:
                 t0 = time.perf_counter_ns()
                 ok = transports[name](i + 1)
@@ -198,6 +211,10 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
         s["lost"] = lost[name]
         out[name] = s
     out["ratio_bus_vs_zenoh_p50"] = round(out["bus"]["p50_us"] / out["zenoh"]["p50_us"], 4)
+    fastest = min(("zenoh", *(f"zenoh_{s}" for s in STYLES)), key=lambda k: out[k]["p50_us"])
+    out["zenoh_fastest_style"] = fastest
+    out["ratio_bus_vs_zenoh_best_p50"] = round(out["bus"]["p50_us"] / out[fastest]["p50_us"], 4)
+    out["ratio_bus_vs_zenoh_best_p99"] = round(out["bus"]["p99_us"] / out[fastest]["p99_us"], 4)
     out["ratio_bus_vs_tcp_p50"] = round(out["bus"]["p50_us"] / out["tcp"]["p50_us"], 4)
     out["config"] = {
         "n": n,
@@ -207,6 +224,48 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
         "interleaved": True,
     }
     return out
+
+
+class _ChannelRoundTrip:
+    """A round trip whose reply is taken from a handler channel by the waiting thread itself.
+
+    zenoh-python's blocking `recv()` has no timeout; so that a lost reply cannot hang the run, a
+    watchdog thread puts a sentinel (seq 0, never a real one) on the reply key once a wait
+    outlasts `timeout_s`, and the round trip counts as lost."""
+
+    def __init__(self, session: zenoh.Session, style: str, raw_bytes: bytearray, timeout_s: float) -> None:
+        base = f"myolink/{RIG}/bench/zenoh/{style}"
+        self.style, self.raw_bytes, self.timeout_s = style, raw_bytes, timeout_s
+        self.ping = session.declare_publisher(f"{base}/ping", express=True, congestion_control=CC)
+        self.sentinel = session.declare_publisher(f"{base}/pong", express=True, congestion_control=CC)
+        handler = zenoh.handlers.RingChannel(64) if style == "ring" else zenoh.handlers.FifoChannel(64)
+        self.sub = session.declare_subscriber(f"{base}/pong", handler)
+        self.deadline = float("inf")
+        threading.Thread(target=self._watch, daemon=True).start()
+
+    def _watch(self) -> None:
+        while True:
+            time.sleep(self.timeout_s / 5)
+            if time.perf_counter() > self.deadline:
+                self.deadline = float("inf")
+                self.sentinel.put(bytes(8))
+
+    def __call__(self, i: int) -> bool:
+        while self.sub.try_recv() is not None:  # a late reply to an earlier, lost ping
+            pass
+        self.raw_bytes[:8] = i.to_bytes(8)
+        if self.style == "poll":
+            deadline = time.perf_counter() + self.timeout_s
+            self.ping.put(bytes(self.raw_bytes))
+            sample = None
+            while sample is None and time.perf_counter() < deadline:
+                sample = self.sub.try_recv()
+        else:
+            self.deadline = time.perf_counter() + self.timeout_s
+            self.ping.put(bytes(self.raw_bytes))
+            sample = self.sub.recv()
+            self.deadline = float("inf")
+        return sample is not None and int.from_bytes(sample.payload.to_bytes()[:8]) == i
 
 
 if __name__ == "__main__":
