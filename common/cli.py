@@ -273,6 +273,23 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_hot_path(args: argparse.Namespace) -> int:
+    from common.bench.hot_path import run_hot_path_bench
+
+    result = run_hot_path_bench(tuple(int(c) for c in args.channels.split(",")))
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    for c, steps in result["sizes"].items():
+        print(
+            f"{c} channels × {result['samples_per_block']} samples ({steps['payload_bytes']} bytes), µs per call:"
+        )
+        for k, v in steps.items():
+            if k != "payload_bytes":
+                print(f"  {k:<22} {v:8.2f}")
+    return 0
+
+
 def cmd_bench_router(args: argparse.Namespace) -> int:
     from common.bench.router import run_router_bench
 
@@ -497,6 +514,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)
+    p = cli.bench.add_parser("hot-path", help="each step of the bus's send and receive paths, µs per call")
+    p.add_argument("--channels", default="8,64,256", help="sEMG channel counts (50 samples a block)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_hot_path)
     p = cli.bench.add_parser("router", help="the secured router's CPU with and without --audit")
     p.add_argument("--rate", type=float, default=1600.0, help="messages per second through the router")
     p.add_argument("--seconds", type=float, default=10.0, help="per window")

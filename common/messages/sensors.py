@@ -10,7 +10,7 @@ from common.messages.base import BadMessage, Message, require_finite, require_le
 from common.messages.header import NDArray
 
 SEGMENTS = ("torso", "upper_arm", "forearm", "hand")
-MAX_EMG_CHANNELS = 16
+MAX_EMG_CHANNELS = 512  # high-density grids (OT Bioelettronica: 64–256 per adapter, several adapters)
 QUAT_NORM_TOLERANCE = 1e-2
 
 
