@@ -81,6 +81,18 @@ CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 CPU_SAMPLE_PERIOD_NS = 1_000_000_000
 
 
+PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 2**20
+RSS_SETTLED_NS = 10_000_000_000  # a process's memory "at start": 10 s in, once it has imported and warmed up
+
+
+def rss_mb(pid: int) -> float | None:
+    """Resident memory of a live process (/proc/<pid>/statm), MiB; None once it is gone."""
+    try:
+        return int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * PAGE_MB
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def cpu_seconds(pid: int) -> float | None:
     """User + system CPU time of a live process so far (/proc/<pid>/stat), None once it is gone."""
     try:
@@ -95,17 +107,22 @@ def cpu_seconds(pid: int) -> float | None:
 class CpuAccount:
     """A service's CPU time over all its processes (restarts included), sampled about once a
     second while each runs: at most the last second of each process is missed, and its shutdown
-    is not counted, so the figure is the service at work."""
+    is not counted, so the figure is the service at work. Its resident memory beside it: 10 s
+    into the first process and at the last sample (a leak shows over a long run)."""
 
     done_s: float = 0.0  # processes that have ended
     current_s: float = 0.0  # the running one, at its last sample
     running_ns: int = 0  # wall time covered by the samples
+    rss_mb_start: float | None = None
+    rss_mb_end: float | None = None
     _last_sample_ns: int = 0
+    _first_start_ns: int = 0
 
     def started(self, now: int) -> None:
         self.done_s += self.current_s
         self.current_s = 0.0
         self._last_sample_ns = now
+        self._first_start_ns = self._first_start_ns or now
 
     def sample(self, pid: int, now: int, force: bool = False) -> None:
         if not force and now - self._last_sample_ns < CPU_SAMPLE_PERIOD_NS:
@@ -115,6 +132,11 @@ class CpuAccount:
             self.current_s = cpu
             self.running_ns += now - self._last_sample_ns
             self._last_sample_ns = now
+            rss = rss_mb(pid)
+            if rss is not None:
+                self.rss_mb_end = round(rss, 1)
+                if self.rss_mb_start is None and now - self._first_start_ns >= RSS_SETTLED_NS:
+                    self.rss_mb_start = self.rss_mb_end
 
     @property
     def total_s(self) -> float:
@@ -353,6 +375,8 @@ class Supervisor:
                 "gauges": {k: round(v, 3) for k, v in (h.gauges if h else {}).items()},
                 "cpu_pct": c.cpu.pct(),
                 "cpu_s": round(c.cpu.total_s, 2),
+                "rss_mb_start": c.cpu.rss_mb_start,
+                "rss_mb_end": c.cpu.rss_mb_end,
             }
         out = section(self.tree, "recorder", RecorderOut).out if "recorder" in self.children else ""
         recording = Path(out) if out else None

@@ -41,3 +41,20 @@ def test_restarts_add_up_and_a_gone_process_reads_none():
     proc = subprocess.Popen([sys.executable, "-c", "pass"])
     proc.wait()
     assert cpu_seconds(proc.pid) is None
+
+
+def test_resident_memory_is_read_and_grows_with_what_the_process_holds():
+    from common.supervisor import rss_mb
+
+    code = "import sys, time; b = bytearray(200 * 2**20); b[::4096] = b'x' * len(b[::4096]); print(1, flush=True); time.sleep(30)"
+    small = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    big = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE)
+    try:
+        big.stdout.readline()  # its 200 MiB are touched
+        time.sleep(0.2)
+        assert rss_mb(big.pid) - rss_mb(small.pid) > 150
+    finally:
+        for p in (small, big):
+            p.kill()
+            p.wait()
+    assert rss_mb(big.pid) is None
