@@ -8,6 +8,13 @@ wheel). A name with a suffix is a file path.
 A phase moves the arm to its posture with a minimum-jerk profile over `move_s`, performs its
 gesture from its start (the onset) and ramps the grasp force to `force_n`, optionally with a
 sinusoidal variation. Phases with `calibration = k` hold CALIBRATION_POSTURES_RAD[k] still.
+A phase with `wave_joint = j` swings joint j by ±`wave_rad` at `wave_hz` about its posture once
+arrived (whole cycles, so the next phase starts from the posture); `window` marks it as a cued
+calibration movement (`flexion`: the elbow flexes and extends, `twist`: the forearm pronates and
+supinates) the arm tracker's functional calibration uses.
+
+A scenario with `base = "name"` is that scenario with its own phases inserted after the phase
+named `insert_after` (default: appended): a variant without a copy of the base.
 """
 
 from __future__ import annotations
@@ -62,20 +69,37 @@ class Phase(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     force_ramp_s: float = 0.5
     force_wave_n: float = 0.0
     force_wave_hz: float = 0.0
+    wave_joint: int | None = None  # index 0..6 of the joint that swings (None: none)
+    wave_rad: float = 0.0
+    wave_hz: float = 0.0
+    window: Literal["flexion", "twist"] | None = None  # cue it as a calibration movement
 
 
 class Scenario(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     name: str
     description: str = ""
     phases: list[Phase]
+    base: str | None = None
+    insert_after: str | None = None
 
 
-def load_scenario(name_or_path: str) -> Scenario:
+def load_scenario(name_or_path: str, _seen: tuple[str, ...] = ()) -> Scenario:
     p = find_scenario(name_or_path)
     try:
         sc = msgspec.toml.decode(p.read_bytes(), type=Scenario)
     except (msgspec.DecodeError, msgspec.ValidationError) as e:
         raise UserError(f"{p}: {e}") from None
+    if sc.base is not None:
+        if sc.base in _seen:
+            raise UserError(f"{p}: base scenarios form a loop ({' → '.join([*_seen, sc.base])})")
+        base = load_scenario(sc.base, (*_seen, sc.name))
+        names = [ph.name for ph in base.phases]
+        if sc.insert_after is not None and sc.insert_after not in names:
+            raise UserError(
+                f"{p}: insert_after {sc.insert_after!r} is no phase of {sc.base} ({', '.join(names)})"
+            )
+        at = names.index(sc.insert_after) + 1 if sc.insert_after is not None else len(names)
+        sc.phases = [*base.phases[:at], *sc.phases, *base.phases[at:]]
     for ph in sc.phases:
         if ph.duration_s <= 0:
             raise UserError(f"{p}: phase {ph.name!r} needs a positive duration_s")
@@ -83,6 +107,15 @@ def load_scenario(name_or_path: str) -> Scenario:
             raise UserError(f"{p}: phase {ph.name!r} posture_rad needs {N_JOINTS} angles")
         if ph.calibration is not None and not 0 <= ph.calibration < len(CALIBRATION_POSTURES_RAD):
             raise UserError(f"{p}: phase {ph.name!r} calibration index out of range")
+        if ph.wave_joint is not None:
+            if not 0 <= ph.wave_joint < N_JOINTS:
+                raise UserError(f"{p}: phase {ph.name!r} wave_joint must be 0..{N_JOINTS - 1}")
+            cycles = (ph.duration_s - ph.move_s) * ph.wave_hz
+            if ph.wave_hz <= 0 or cycles < 1 or abs(cycles - round(cycles)) > 1e-6:
+                raise UserError(
+                    f"{p}: phase {ph.name!r} swings {cycles:g} cycles after its move: make "
+                    "(duration_s − move_s) × wave_hz a whole number ≥ 1, or the next phase starts with a step"
+                )
     return sc
 
 
@@ -143,6 +176,9 @@ class Script:
             q0, q1 = self._postures[k]
             s = _min_jerk(dt / max(ph.move_s, 1e-6))[:, None]
             q[sel] = q0 + (q1 - q0) * s
+            if ph.wave_joint is not None:
+                swing = np.maximum(dt - ph.move_s, 0.0)
+                q[sel, ph.wave_joint] += ph.wave_rad * np.sin(2 * np.pi * ph.wave_hz * swing)
             f0, f1 = self._forces[k]
             r = _min_jerk(dt / max(ph.force_ramp_s, 1e-6))
             f = f0 + (f1 - f0) * r

@@ -59,17 +59,27 @@ class SyntheticSource:
         self.t0_ns = t0_ns
 
     def _cue(self, fr) -> Iterator[Out]:
-        """Cue the arm tracker 0.1 s before a calibration phase ends (the arm is still by then)."""
+        """Cue the arm tracker 0.1 s before a calibration phase ends (the arm is still by then),
+        or a calibration movement's window (from its arrival at the posture to the cue)."""
         phase = self.op.script.scenario.phases[self.op.script.phase_at(fr.t_s)]
-        if phase.calibration is None or fr.onset_s in self._cued:
+        if (phase.calibration is None and phase.window is None) or fr.onset_s in self._cued:
             return
         if fr.t_s >= fr.onset_s + phase.duration_s - 0.1:
             self._cued.add(fr.onset_s)
             stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
-            yield (
-                streams.CUE,
-                CalibrationCue(header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name),
-            )
+            if phase.calibration is not None:
+                cue = CalibrationCue(
+                    header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name
+                )
+            else:
+                cue = CalibrationCue(
+                    header=Header(stamp_ns=stamp),
+                    posture=-1,
+                    phase=phase.name,
+                    window=phase.window,
+                    window_s=phase.duration_s - phase.move_s - 0.1,
+                )
+            yield (streams.CUE, cue)
 
     def _take(self, n: int) -> tuple[np.ndarray, list]:
         """The next n samples and the IMU frames that fall before their end."""

@@ -12,6 +12,7 @@ reuses the upper-arm Y of the shoulder solve), the wrist apart.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,10 @@ from common.rotations import angle_between, log_so3
 
 MAX_CONDITION = 25.0  # above this, the postures are too alike to solve reliably
 MAX_RESIDUAL_DEG = 5.0  # a posture further than this from its known angles was not held as cued
+
+
+if TYPE_CHECKING:
+    from services.arm_tracker.forearm import ForearmCalibration
 
 
 class CalibrationError(UserError):
@@ -74,23 +79,36 @@ def solve_joint(parent: list[np.ndarray], child: list[np.ndarray], Z: list[np.nd
 
 @dataclass
 class Calibration:
-    """Sensor-to-link rotations per segment; the forearm has one per joint (elbow and wrist)."""
+    """Sensor-to-link rotations per segment; the forearm has one per joint (elbow and wrist).
+
+    `elbow`, when set, replaces the elbow's AX = XB link frame by a two-hinge elbow–forearm
+    calibration (forearm.py: `posture`, `functional`, `combined`): flexion from its hinge, and the
+    pronation between the upper-arm and forearm sensors added to the forearm roll q5."""
 
     X: dict[str, np.ndarray]  # torso, upper_arm, forearm (elbow side), hand
     forearm_wrist: np.ndarray  # forearm sensor-to-link from the wrist solve
     condition: dict[str, float] = field(default_factory=dict)
     residual_deg: dict[str, list[float]] = field(default_factory=dict)
+    elbow: ForearmCalibration | None = None
+
+    @property
+    def method(self) -> str:
+        return "axxb" if self.elbow is None else self.elbow.method
 
     def to_json(self) -> dict:
         from common.rotations import matrix_to_quat
 
-        return {
-            "version": 1,
+        out = {
+            "version": 2,
+            "method": self.method,
             "X_quat_wxyz": {s: matrix_to_quat(R).tolist() for s, R in self.X.items()},
             "forearm_wrist_quat_wxyz": matrix_to_quat(self.forearm_wrist).tolist(),
             "condition": self.condition,
             "residual_deg": self.residual_deg,
         }
+        if self.elbow is not None:
+            out["elbow"] = self.elbow.to_json()
+        return out
 
     @classmethod
     def from_json(cls, d: dict) -> Calibration:
@@ -103,8 +121,17 @@ class Calibration:
             raise CalibrationError(f"calibration file is malformed ({type(e).__name__}: {e})") from None
         if set(X) != set(SEGMENTS):
             raise CalibrationError(f"calibration file must hold all of {SEGMENTS}, has {sorted(X)}")
+        elbow = None
+        if d.get("elbow") is not None:
+            from services.arm_tracker.forearm import ForearmCalibration
+
+            elbow = ForearmCalibration.from_json(d["elbow"])
         return cls(
-            X=X, forearm_wrist=fw, condition=d.get("condition", {}), residual_deg=d.get("residual_deg", {})
+            X=X,
+            forearm_wrist=fw,
+            condition=d.get("condition", {}),
+            residual_deg=d.get("residual_deg", {}),
+            elbow=elbow,
         )
 
     @classmethod

@@ -13,6 +13,10 @@ Where the axes come from is the calibration:
 - `combined`: j₁ from the postures, j₂ from the pronation–supination window;
 - `axxb`: the paper's three-posture AX = XB (Park & Martin) on the elbow pair, where three
   postures with known, non-coplanar joint rotations exist.
+The twist window's rates are those of a distal segment against the upper arm, seen in the forearm
+sensor's frame: the forearm sensor itself when it sits distally and turns with pronation (the
+study's), or the hand sensor when the forearm sensor sits proximal to it (the synthetic
+operator's, whose pronation is the K-Arm's q5). Either way the axis is fixed in the forearm.
 Signs: flexion positive as the elbow bends; j₂ points proximally at the neutral posture
 (the recording's world vertical), so a positive θ₂ is pronation for a right arm (ISB).
 """
@@ -37,11 +41,21 @@ def relative(S_upper: np.ndarray, S_fore: np.ndarray) -> np.ndarray:
     return np.einsum("nji,njk->nik", S_upper, S_fore)
 
 
+RATE_STEP_S = 0.05  # rates over 50 ms, not one sample: 0.3° of white orientation noise per sample
+# (the synthetic IMUs') differentiated at 100 Hz outweighs a 76°/s flexion; a 50 ms step still
+# resolves a 2 Hz movement
+
+
+def _step(fs: float) -> int:
+    return max(1, round(RATE_STEP_S * fs))
+
+
 def relative_rates(M: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    """Relative angular velocity (rad/s), in the upper-arm sensor frame and in the forearm's."""
-    dM = np.einsum("nij,nkj->nik", M[1:], M[:-1])  # M(t+1) M(t)ᵀ: spatial increment
-    w_upper = np.array([log_so3(R) for R in dM]) * fs
-    w_fore = np.einsum("nji,nj->ni", M[:-1], w_upper)  # Mᵀ w: the same rate in the forearm frame
+    """Relative angular velocity (rad/s, over RATE_STEP_S), in the upper-arm sensor frame and in the forearm's."""
+    k = _step(fs)
+    dM = np.einsum("nij,nkj->nik", M[k:], M[:-k])  # M(t+k) M(t)ᵀ: spatial increment
+    w_upper = np.array([log_so3(R) for R in dM]).reshape(-1, 3) * fs / k
+    w_fore = np.einsum("nji,nj->ni", M[:-k], w_upper)  # Mᵀ w: the same rate in the forearm frame
     return w_upper, w_fore
 
 
@@ -65,6 +79,30 @@ class ForearmCalibration:
     hinge_upper: np.ndarray  # j₁ in the upper-arm sensor frame (unit)
     twist_fore: np.ndarray  # j₂ in the forearm sensor frame (unit, proximal)
     quality: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        from common.rotations import matrix_to_quat
+
+        return {
+            "method": self.method,
+            "M0_quat_wxyz": matrix_to_quat(self.M0).tolist(),
+            "hinge_upper": self.hinge_upper.tolist(),
+            "twist_fore": self.twist_fore.tolist(),
+            "quality": self.quality,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> ForearmCalibration:
+        try:
+            return cls(
+                d["method"],
+                quat_to_matrix(np.array(d["M0_quat_wxyz"], dtype=float)),
+                np.array(d["hinge_upper"], dtype=float),
+                np.array(d["twist_fore"], dtype=float),
+                dict(d.get("quality", {})),
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise CalibrationError(f"elbow calibration is malformed ({type(e).__name__}: {e})") from None
 
     def angles(self, M: np.ndarray) -> np.ndarray:
         """(N, 3, 3) relative rotations → (N, 2) [elbow flexion, pronation] in radians."""
@@ -97,6 +135,12 @@ def _sign_to(axis: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 MIN_POSTURE_ROTATION_DEG = 20.0  # below this the two postures' axis is mostly sensor noise
 MIN_WINDOW_RATE_DEG_S = 10.0  # a movement window slower than this (RMS) names no axis
+# A window whose principal axis explains less of its motion than this was not one hinge's
+# movement (the shared set's windows explain 0.94–0.99)
+MIN_AXIS_ENERGY_SHARE = 0.8
+# Hinge and twist closer than this to parallel make the two-angle split ill-posed (the shared
+# set's axes are 82–90° apart; the human carrying angle keeps them off 90°)
+MIN_HINGE_TWIST_DEG = 45.0
 
 
 def posture_hinge(M_neutral: np.ndarray, M_bent: np.ndarray) -> tuple[np.ndarray, float]:
@@ -112,13 +156,27 @@ def posture_hinge(M_neutral: np.ndarray, M_bent: np.ndarray) -> tuple[np.ndarray
 
 
 def window_axis(w: np.ndarray, what: str) -> tuple[np.ndarray, float]:
-    """`principal_axis` of a movement window, refused when the window barely moves."""
+    """`principal_axis` of a movement window, refused when the window barely moves or moves
+    about no single axis."""
     rate = float(np.rad2deg(np.sqrt(np.mean(np.sum(w**2, axis=1))))) if len(w) else 0.0
     if rate < MIN_WINDOW_RATE_DEG_S:
         raise CalibrationError(
             f"the {what} window moves at {rate:.1f}°/s RMS (< {MIN_WINDOW_RATE_DEG_S}°/s): no axis to find"
         )
-    return principal_axis(w)
+    axis, share = principal_axis(w)
+    if share < MIN_AXIS_ENERGY_SHARE:
+        raise CalibrationError(
+            f"the {what} window's main axis explains {share:.0%} of its motion (< {MIN_AXIS_ENERGY_SHARE:.0%}): "
+            "it was not one joint's movement; repeat it with the rest of the arm still"
+        )
+    return axis, share
+
+
+def twist_rates(M: np.ndarray, M_distal: np.ndarray, fs: float) -> np.ndarray:
+    """Angular velocity of the distal segment against the upper arm, in the forearm sensor frame
+    (M = S_uᵀ S_f, M_distal = S_uᵀ S_distal over the same samples)."""
+    w_upper, _ = relative_rates(M_distal, fs)
+    return np.einsum("nji,nj->ni", M[: len(w_upper)], w_upper)
 
 
 def calibrate_forearm(
@@ -131,9 +189,12 @@ def calibrate_forearm(
     bent: slice | None = None,
     flexion_window: slice | None = None,
     twist_window: slice | None = None,
+    S_distal: np.ndarray | None = None,
 ) -> ForearmCalibration:
     """One of `posture`, `functional`, `combined` (module docstring); raises CalibrationError with
-    what is missing when the trial lacks the events the method needs."""
+    what is missing when the trial lacks the events the method needs, or when its quality is bad.
+    `world_up` is the forearm's proximal direction (world) in the neutral posture; `S_distal` the
+    segment the twist window turns (default: the forearm sensor)."""
     M0 = mean_rotation(list(M[neutral]))
     up = _twist_up(mean_rotation(list(S_fore[neutral])), world_up)
     quality: dict[str, float] = {}
@@ -156,13 +217,22 @@ def calibrate_forearm(
     if method == "posture":
         twist = up
     else:
-        _, w_f = relative_rates(M[twist_window], fs)
+        if S_distal is None:
+            _, w_f = relative_rates(M[twist_window], fs)
+        else:
+            S_u = np.einsum("nij,nkj->nik", S_fore[twist_window], M[twist_window])  # S_f Mᵀ = S_u
+            w_f = twist_rates(M[twist_window], relative(S_u, S_distal[twist_window]), fs)
         twist, share = window_axis(w_f, "pronation–supination")
         twist = _sign_to(twist, up)
         quality["twist_energy_share"] = share
         quality["twist_vs_vertical_deg"] = float(np.rad2deg(np.arccos(np.clip(twist @ up, -1, 1))))
     j2_upper = M0 @ twist
     quality["hinge_twist_angle_deg"] = float(np.rad2deg(np.arccos(np.clip(abs(hinge @ j2_upper), 0, 1))))
+    if quality["hinge_twist_angle_deg"] < MIN_HINGE_TWIST_DEG:
+        raise CalibrationError(
+            f"{method} calibration: hinge and twist axes {quality['hinge_twist_angle_deg']:.0f}° apart "
+            f"(< {MIN_HINGE_TWIST_DEG:.0f}°): the flexion and pronation movements were not told apart"
+        )
     cal = ForearmCalibration(method, M0, hinge, twist, quality)
     bent_samples = M[bent] if bent is not None else M[flexion_window]
     if method == "functional":  # no bent posture: the window's flexed half decides the sign

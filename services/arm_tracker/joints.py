@@ -21,6 +21,12 @@ def joint_angles(S: dict[str, np.ndarray], cal: Calibration) -> np.ndarray:
     Z_el = L_upper.T @ L_fore_elbow
     el = np.arctan2(Z_el[0, 2], Z_el[0, 0])  # Ry(θ): [0,2] = sin θ, [0,0] = cos θ
     wr = zyx_angles(L_fore_wrist.T @ L_hand)
+    if cal.elbow is not None:
+        # two hinges in series: q4 is the flexion; the pronation the forearm sensor turns with
+        # (a distal mount) is the K-Arm's forearm roll q5, which the wrist solve cannot see
+        # because the forearm sensor's wrist-side link frame turns with it
+        el, pron = cal.elbow.angles((S["upper_arm"].T @ S["forearm"])[None])[0]
+        wr[0] += pron
     return np.array([sh[0], sh[1], sh[2], el, wr[0], wr[1], wr[2]])
 
 

@@ -3,6 +3,10 @@
 Joint targets are computed in the IMU callback as soon as the fourth sample of a tick arrives
 (no polling delay). The loop only watches for stale inputs: then nothing is published, health
 says degraded, and the filter restarts cleanly when data return.
+
+Calibration: the three cued postures always give shoulder and wrist (AX = XB); the elbow–forearm
+pair follows `calibration_method`, and a method that needs cued movements (flexion, twist) solves
+once their windows have been cued too. A refusal is logged, counted and named in health.
 """
 
 from __future__ import annotations
@@ -16,12 +20,16 @@ import numpy as np
 
 from common import streams
 from common.arm_model import SEGMENTS
-from common.messages import Header, ImuSample, JointTarget
+from common.messages import CalibrationCue, Header, ImuSample, JointTarget
 from common.rotations import quat_to_matrix
 from common.service import Service
 from services.arm_tracker.calibration import Calibration, CalibrationError, calibrate, mean_rotation
 from services.arm_tracker.config import ArmTrackerConfig
+from services.arm_tracker.forearm import ForearmCalibration, calibrate_forearm, relative
 from services.arm_tracker.pipeline import JointPipeline
+
+# what each elbow–forearm method needs besides the three postures (cued movement windows)
+WINDOWS_NEEDED = {"axxb": (), "posture": (), "functional": ("flexion", "twist"), "combined": ("twist",)}
 
 
 class ArmTrackerService(Service[ArmTrackerConfig]):
@@ -36,6 +44,13 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         keep = int(c.capture_window_s * c.imu_rate_hz)
         self._history = {s: collections.deque(maxlen=max(keep, 1)) for s in SEGMENTS}
         self._captured: dict[int, dict[str, np.ndarray]] = {}
+        # synchronised ticks (upper arm, forearm, hand), for the elbow's posture and movement windows
+        self._ticks: collections.deque = collections.deque(
+            maxlen=max(int(c.window_history_s * c.imu_rate_hz), 1)
+        )
+        self._posture_ticks: dict[int, list[tuple[np.ndarray, ...]]] = {}
+        self._windows: dict[str, list[tuple[np.ndarray, ...]]] = {}
+        self.refused: str | None = None  # the last calibration refusal, until one succeeds
         self._last_published_ns = 0
         self._stale: list[str] = list(SEGMENTS)
         self.calibration: Calibration | None = None
@@ -44,7 +59,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         self._pub = self.bus.publisher(streams.JOINT_TARGET)
         for seg in SEGMENTS:
             self.bus.subscribe(streams.IMU.at(seg), self._on_imu)
-        self.bus.subscribe(streams.CUE, lambda cue: self._capture(cue.posture), sporadic=True)
+        self.bus.subscribe(streams.CUE, self._on_cue, sporadic=True)
         self.bus.answer("calibrate", self._ctl_calibrate)
         self.bus.answer("calibration", lambda _r: self._calibration_report())
 
@@ -55,10 +70,20 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
             self.log.info("no calibration yet (%s): waiting for the calibration postures", path)
             return
         try:
-            self._use(Calibration.from_json(json.loads(path.read_text())))
-            self.log.info("loaded calibration from %s", path)
+            cal = Calibration.from_json(json.loads(path.read_text()))
         except (CalibrationError, json.JSONDecodeError) as e:
             self.log.warning("ignoring calibration file %s: %s", path, e)
+            return
+        if cal.method != self.config.calibration_method:
+            self.log.warning(
+                "ignoring calibration file %s: made with %s, configured %s; waiting for the calibration",
+                path,
+                cal.method,
+                self.config.calibration_method,
+            )
+            return
+        self._use(cal)
+        self.log.info("loaded calibration from %s", path)
 
     def _use(self, cal: Calibration) -> None:
         with self._lock:
@@ -75,27 +100,95 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
                 )
                 return {"captured": False, "error": f"no IMU data from {', '.join(missing)}"}
             self._captured[posture] = {s: mean_rotation(list(self._history[s])) for s in SEGMENTS}
+            keep = self._history["forearm"].maxlen or 1
+            self._posture_ticks[posture] = list(self._ticks)[-keep:]
         self.log.info("captured calibration posture %d", posture)
-        if len(self._captured) == 3:
+        return self._solve_when_ready() or {"captured": True, "postures": sorted(self._captured)}
+
+    def _on_cue(self, cue: CalibrationCue) -> None:
+        if cue.window:
+            self._capture_window(cue.window, cue.window_s)
+        else:
+            self._capture(cue.posture)
+
+    def _capture_window(self, name: str, seconds: float) -> dict:
+        """Keep the synchronised ticks of a calibration movement that has just ended."""
+        n = round(seconds * self.config.imu_rate_hz)
+        with self._lock:
+            ticks = list(self._ticks)[-n:] if n > 0 else []
+        if len(ticks) < max(n // 2, 3):
+            self.bus.counters.add("capture_refused")
+            self.log.warning(
+                "calibration movement %r not captured: %d synchronised samples of the %d asked for",
+                name,
+                len(ticks),
+                n,
+            )
+            return {"captured": False, "error": f"{len(ticks)} synchronised samples of the {n} asked for"}
+        self._windows[name] = ticks
+        self.log.info("captured calibration movement %r (%.1f s)", name, len(ticks) / self.config.imu_rate_hz)
+        return self._solve_when_ready() or {"captured": True, "windows": sorted(self._windows)}
+
+    def _solve_when_ready(self) -> dict | None:
+        needed = WINDOWS_NEEDED[self.config.calibration_method]
+        if len(self._captured) == 3 and all(w in self._windows for w in needed):
             return self._solve()
-        return {"captured": True, "postures": sorted(self._captured)}
+        return None
+
+    def _elbow(self) -> ForearmCalibration:
+        """The elbow–forearm pair from posture 0 (neutral), posture 1 (bent) and the windows."""
+        parts = {"neutral": self._posture_ticks.get(0, []), "bent": self._posture_ticks.get(1, [])}
+        parts |= {w: self._windows.get(w, []) for w in ("flexion", "twist")}
+        if not parts["neutral"]:
+            raise CalibrationError("no synchronised samples of posture 0 (neutral) for the elbow calibration")
+        ticks, slices, at = [], {}, 0
+        for name, part in parts.items():
+            slices[name] = slice(at, at + len(part)) if part else None
+            ticks += part
+            at += len(part)
+        S_u, S_f, S_h = (np.array([t[k] for t in ticks]) for k in range(3))
+        up = np.asarray(self.config.neutral_forearm_axis_world, dtype=float)
+        return calibrate_forearm(
+            self.config.calibration_method,
+            relative(S_u, S_f),
+            S_f,
+            self.config.imu_rate_hz,
+            neutral=slices["neutral"],
+            world_up=up / np.linalg.norm(up),
+            bent=slices["bent"],
+            flexion_window=slices["flexion"],
+            twist_window=slices["twist"],
+            S_distal=S_h,
+        )
 
     def _solve(self) -> dict:
         postures = [self._captured[k] for k in sorted(self._captured)]
         self._captured.clear()
         try:
             cal = calibrate(postures)
+            if self.config.calibration_method != "axxb":
+                cal.elbow = self._elbow()
         except CalibrationError as e:
             self.bus.counters.add("calibration_rejected")
-            self.log.warning("calibration rejected: %s", e)
-            return {"calibrated": False, "error": str(e)}
+            self.refused = f"{self.config.calibration_method}: {e}"
+            self.log.warning("calibration rejected (%s)", self.refused)
+            return {"calibrated": False, "method": self.config.calibration_method, "error": str(e)}
+        finally:
+            self._windows.clear()
+            self._posture_ticks.clear()
+        self.refused = None
         self._use(cal)
         path = Path(self.config.calibration_file)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(cal.to_json(), indent=2))
         self.bus.counters.add("calibrations")
         self.log.info(
-            "calibrated: condition %s, residual %s (saved to %s)", cal.condition, cal.residual_deg, path
+            "calibrated (%s): condition %s, residual %s%s (saved to %s)",
+            cal.method,
+            cal.condition,
+            cal.residual_deg,
+            f", elbow {cal.elbow.quality}" if cal.elbow is not None else "",
+            path,
         )
         return {"calibrated": True, **cal.to_json()}
 
@@ -104,12 +197,20 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
             return self._capture(int(request["posture"]))
         if request.get("reset"):
             self._captured.clear()
+            self._windows.clear()
+            self._posture_ticks.clear()
             return {"reset": True}
         return {"error": 'send {"posture": k} while the operator holds posture k (k = 0, 1, 2)'}
 
     def _calibration_report(self) -> dict:
         if self.calibration is None:
-            return {"calibrated": False, "captured": sorted(self._captured)}
+            return {
+                "calibrated": False,
+                "method": self.config.calibration_method,
+                "captured": sorted(self._captured),
+                "windows": sorted(self._windows),
+                "refused": self.refused,
+            }
         return {"calibrated": True, **self.calibration.to_json()}
 
     # -- tracking -------------------------------------------------------------------------------
@@ -119,7 +220,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
             self._latest[msg.segment] = msg
             self._received_ns[msg.segment] = self.bus.clock()  # staleness is judged on our clock
             self._history[msg.segment].append(R)
-            if self.pipeline is None or len(self._latest) < len(SEGMENTS):
+            if len(self._latest) < len(SEGMENTS):
                 return
             stamps = [m.header.stamp_ns for m in self._latest.values()]
             newest = max(stamps)
@@ -128,10 +229,11 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
                 or newest - min(stamps) > self.config.sync_tolerance_ms * 1e6
             ):
                 return  # wait for the rest of this tick
-            if self._stale:
-                return
             self._last_published_ns = newest
             S = {s: quat_to_matrix(np.asarray(m.quat_wxyz)) for s, m in self._latest.items()}
+            self._ticks.append((S["upper_arm"], S["forearm"], S["hand"]))
+            if self.pipeline is None or self._stale:
+                return
             q, clamped = self.pipeline(S)
             headers = [m.header for m in self._latest.values()]
         if clamped.any():
@@ -163,7 +265,13 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
     def notes(self) -> list[str]:
         out = []
         if self.calibration is None:
-            out.append("uncalibrated: waiting for the three calibration postures")
+            needed = WINDOWS_NEEDED[self.config.calibration_method]
+            waits = "the three calibration postures" + (
+                f" and the {' and '.join(needed)} movements" if needed else ""
+            )
+            out.append(f"uncalibrated ({self.config.calibration_method}): waiting for {waits}")
+        if self.refused:
+            out.append(f"calibration refused: {self.refused}")
         if self._stale:
             out.append(f"stale input: {', '.join(self._stale)}")
         return out

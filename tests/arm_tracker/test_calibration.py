@@ -74,3 +74,33 @@ def test_calibration_survives_a_json_round_trip():
         assert angle_between(back.X[s], cal.X[s]) < 1e-9
     with pytest.raises(CalibrationError, match="malformed"):
         Calibration.from_json({"X_quat_wxyz": {"torso": "x"}})
+
+
+def test_a_forearm_sensor_that_turns_with_pronation_feeds_the_forearm_roll_once_the_elbow_is_two_hinges():
+    """A distal forearm sensor (the study's mount) turns with pronation p: the AX = XB wrist frame
+    turns with it and q5 loses p; the two-hinge elbow calibration puts it back into q5."""
+    from common.rotations import ry, rz
+    from services.arm_tracker.forearm import ForearmCalibration
+
+    _, mounts, torso = random_rig(5)
+    cal = calibrate([sensors(torso, q, mounts) for q in CALIBRATION_POSTURES_RAD])
+    q = np.array([0.3, -0.4, 0.2, 1.1, 0.25, 0.3, -0.2])
+    p = 0.6  # pronation between the elbow and the forearm sensor
+    links = segment_orientations(torso, q)
+    turned = links["upper_arm"] @ ry(q[3]) @ rz(p)  # the forearm's distal part, where the sensor sits
+    S = {s: links[s] @ mounts[s].T for s in SEGMENTS}
+    S["forearm"] = turned @ mounts["forearm"].T
+    S["hand"] = turned @ links["forearm"].T @ links["hand"] @ mounts["hand"].T
+    q_robot = q.copy()
+    q_robot[4] += p  # what the K-Arm's forearm roll must do for the hand to reach the human's orientation
+    assert abs(joint_angles(S, cal)[4] - q_robot[4]) > np.deg2rad(20)  # AX = XB alone: pronation lost
+    S0 = sensors(torso, np.zeros(7), mounts)
+    cal.elbow = ForearmCalibration(
+        "functional",
+        S0["upper_arm"].T @ S0["forearm"],
+        mounts["upper_arm"] @ [0, 1, 0],
+        mounts["forearm"] @ [0, 0, 1],
+    )
+    assert np.rad2deg(np.abs(joint_angles(S, cal) - q_robot)).max() < 0.1
+    back = Calibration.from_json(cal.to_json())
+    assert back.method == "functional" and np.allclose(back.elbow.hinge_upper, cal.elbow.hinge_upper)

@@ -31,7 +31,7 @@ def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_
     wait_until(lambda: "arm_tracker" in alive, 20, "arm tracker alive")
     hub.spawn("acquisition", "acquisition.synthetic.seed=11", "acquisition.wait_for_subscriber_s=0")
     wait_until(lambda: len(targets) > 600, 60, "joint targets after calibration")
-    assert json.loads(cal_file.read_text())["version"] == 1
+    assert json.loads(cal_file.read_text())["version"] == 2
     by_stamp = {m.header.stamp_ns: np.array(m.joint_rad) for m in truth}
     err = np.array(
         [

@@ -9,6 +9,7 @@ import pytest
 from scipy import signal
 
 from common.arm_model import SEGMENTS, segment_orientations
+from common.errors import UserError
 from common.rotations import angle_between, matrix_to_quat, quat_to_matrix
 from common.world.emg import EmgGenerator, EmgModelConfig
 from common.world.operator import SyntheticConfig, SyntheticOperator
@@ -118,3 +119,23 @@ def test_truth_follows_the_scenario_phases():
     assert all(f.gesture == "power" for f in by_phase["power_grasp"])
     assert by_phase["lift_varying"][-1].force_n > 5
     assert all(f.force_n == 0 for f in by_phase["calibration_0"])
+
+
+def test_a_scenario_variant_inserts_its_phases_into_its_base_and_swings_whole_cycles(tmp_path):
+    from common.world.scenario import Script, load_scenario
+
+    base, variant = load_scenario("reach_grasp_lift"), load_scenario("reach_grasp_lift_functional")
+    names = [p.name for p in variant.phases]
+    assert names[:5] == ["calibration_0", "calibration_1", "calibration_2", "flex_extend", "pronate_supinate"]
+    assert names[5:] == [p.name for p in base.phases[3:]]
+    s = Script(variant, loop=False)
+    i = names.index("flex_extend")
+    t = s.starts[i] + np.array([1.0, 1.5, 2.0, 2.5, 4.99])
+    assert np.allclose(s.evaluate(t).q[:, 3], [1.0, 1.6, 1.0, 0.4, 1.0], atol=0.02)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'name = "bad"\nbase = "reach_grasp_lift"\n[[phases]]\nname = "w"\nduration_s = 3.0\n'
+        "wave_joint = 3\nwave_rad = 0.5\nwave_hz = 0.7\n"
+    )
+    with pytest.raises(UserError, match="whole number"):
+        load_scenario(str(bad))
