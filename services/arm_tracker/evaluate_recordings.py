@@ -5,7 +5,11 @@ Per trial: calibrate the elbow–forearm pair from the trial's own events with e
 reference (already zeroed at the neutral posture by the importer): RMSE and Pearson r over the
 trial and per event, the lag of the estimate behind the reference (velocity cross-correlation,
 as `eval arm` measures delay), and RMSE/r once that lag is removed. The same table for the
-marker-cluster orientations as sensor input (the perfect-IMU control), where the trial has them.
+marker-cluster orientations as sensor input (the perfect-IMU control), where the trial has them,
+and for the IMUs with their heading drift against the clusters removed (`imu_drift_removed`: what
+the drift costs each joint, measured; the clusters are an oracle no live set-up has). Per method,
+the live path's mapping into the K-Arm (robot_mapping.py): its own error on the reference angles,
+and the estimate as the robot receives it (clamped) against the reference.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from common.arm_dataset import ArmRecording
-from common.rotations import log_so3
+from common.rotations import exp_so3_many, log_so3, log_so3_many
 from services.arm_tracker.calibration import CalibrationError, mean_rotation
 from services.arm_tracker.evaluate import delay_ms
 from services.arm_tracker.forearm import (
@@ -25,6 +29,7 @@ from services.arm_tracker.forearm import (
     matrices,
     relative,
 )
+from services.arm_tracker.robot_mapping import mapping_error, to_robot
 
 METHODS = ("axxb", "posture", "functional", "combined")
 JOINTS = ("elbow", "forearm_pronation")  # the columns of ForearmCalibration.angles
@@ -117,11 +122,44 @@ def heading_drift_deg(S_imu: np.ndarray, S_cluster: np.ndarray, world_up: np.nda
     return {"start": float(yaw[0]), "end": float(yaw[-1]), "range": float(np.ptp(yaw))}
 
 
+def remove_heading_drift(
+    S_imu: np.ndarray, S_cluster: np.ndarray, world_up: np.ndarray, since: slice
+) -> np.ndarray:
+    """The IMU's orientations with its heading change against the cluster since `since` (the
+    neutral posture, where the calibration is taken) turned back about the world vertical."""
+    yaw = np.unwrap(log_so3_many(np.einsum("nij,nkj->nik", S_imu, S_cluster)) @ world_up)
+    yaw -= np.mean(yaw[since])
+    return exp_so3_many(np.outer(-yaw, world_up)) @ S_imu
+
+
+def _drift_removed(rec: ArmRecording) -> dict[str, np.ndarray]:
+    from common.rotations import matrix_to_quat
+
+    neutral = rec.event(NEUTRAL)
+    since = rec.samples(neutral) if neutral is not None else slice(0, 1)
+    out = {}
+    for s in ("upper_arm", "forearm"):
+        S = remove_heading_drift(matrices(rec.quat[s]), matrices(rec.cluster_quat[s]), rec.world_up, since)
+        out[s] = np.array([matrix_to_quat(R) for R in S])
+    return out
+
+
+def _robot(cal: ForearmCalibration, q: np.ndarray, rec: ArmRecording) -> dict:
+    """The mapping's own error on the reference, and the clamped estimate the robot receives."""
+    ref = np.column_stack([rec.reference_rad[j] for j in JOINTS])
+    sent, _ = to_robot(q)
+    return {
+        "mapping_on_reference": mapping_error(cal, ref),
+        "as_sent": {j: _scores(sent[:, k], ref[:, k]) for k, j in enumerate(JOINTS)},
+    }
+
+
 def evaluate_recording(rec: ArmRecording) -> tuple[dict, dict]:
     """Result (JSON-ready) and traces (for the plot) of one trial."""
     sources = {"imu": rec.quat}
-    if {"upper_arm", "forearm"} <= set(rec.cluster_quat):
+    if {"upper_arm", "forearm"} <= set(rec.cluster_quat) and {"upper_arm", "forearm"} <= set(rec.quat):
         sources["cluster"] = rec.cluster_quat
+        sources["imu_drift_removed"] = _drift_removed(rec)
     result: dict = {
         "trial": rec.name,
         "scored": [j for j in JOINTS if j in rec.reference_rad],
@@ -142,7 +180,8 @@ def evaluate_recording(rec: ArmRecording) -> tuple[dict, dict]:
                 per_method[method] = {"available": False, "reason": str(e)}
                 continue
             q = cal.angles(M)
-            traces[(source, method)] = q
+            if source != "imu_drift_removed":
+                traces[(source, method)] = q
             per_method[method] = {
                 "available": True,
                 "calibration": cal.quality,
@@ -152,6 +191,8 @@ def evaluate_recording(rec: ArmRecording) -> tuple[dict, dict]:
                     if j in rec.reference_rad
                 },
             }
+            if all(j in rec.reference_rad for j in JOINTS):
+                per_method[method]["robot"] = _robot(cal, q, rec)
         result["sources"][source] = per_method
     if "cluster" in sources:
         result["heading_drift_deg"] = {

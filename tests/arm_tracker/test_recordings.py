@@ -137,3 +137,47 @@ def test_axxb_recovers_the_angles_when_a_third_posture_pronates():
     truth = np.array([(0.3, 0.2), (1.2, -0.6), (2.0, 0.9)])
     M = relative(np.array([A_u] * 3), np.array([ry(f) @ rx(p) @ A_f for f, p in truth]))
     assert np.allclose(cal.angles(M), truth, atol=1e-6)
+
+
+def test_the_robot_mapping_costs_nothing_on_perpendicular_axes_and_the_carrying_angle_otherwise():
+    from services.arm_tracker.forearm import ForearmCalibration
+    from services.arm_tracker.robot_mapping import mapping_error
+
+    angles = np.column_stack([np.linspace(0.1, 2.0, 50), np.linspace(-1.0, 1.0, 50)])
+    square = ForearmCalibration("posture", np.eye(3), np.array([0.0, 1, 0]), np.array([1.0, 0, 0]))
+    m = mapping_error(square, angles)
+    assert m["unclamped"]["orientation_max_deg"] < 1e-6 and m["clamped_share"]["elbow"] == 0
+    assert max(m["clamped"]["readback_rmse_deg"].values()) < 1e-6
+    tilt = np.deg2rad(10)  # a 10° carrying angle: the twist 80° from the hinge
+    carried = ForearmCalibration(
+        "posture", np.eye(3), np.array([0.0, 1, 0]), np.array([np.cos(tilt), np.sin(tilt), 0])
+    )
+    m = mapping_error(carried, angles)
+    assert m["axes_angle_deg"] == pytest.approx(80.0)
+    # R(j₂, b)ᵀ R(j₂⊥, b): the quaternion product's scalar is cos²(b/2) + sin²(b/2)·cos 10°, at b = 1 rad
+    expect = 2 * np.arccos(np.cos(0.5) ** 2 + np.sin(0.5) ** 2 * np.cos(tilt))
+    assert m["unclamped"]["orientation_max_deg"] == pytest.approx(np.rad2deg(expect), rel=1e-6)
+    hyper = angles.copy()
+    hyper[:10, 0] = -0.1  # 10 of 50 samples past straight: the K-Arm's elbow stops at 0
+    m = mapping_error(square, hyper)
+    assert m["clamped_share"]["elbow"] == pytest.approx(0.2)
+    assert m["clamped"]["readback_rmse_deg"]["elbow"] == pytest.approx(
+        np.rad2deg(0.1) * np.sqrt(0.2), rel=1e-6
+    )
+
+
+def test_heading_drift_against_the_cluster_is_turned_back_about_the_vertical():
+    from services.arm_tracker.evaluate_recordings import remove_heading_drift
+
+    rng = np.random.default_rng(7)
+    up = np.array([0.0, 1.0, 0.0])  # The MotionMonitor's world: y up
+    cluster = np.array([random_rotation(rng) for _ in range(200)])
+    drift = np.linspace(0.0, 0.5, 200)  # 29° of heading over the trial
+    offset = rx(0.2)  # the IMU's world differs from the cluster's by a fixed rotation too
+    imu = np.array([exp @ offset @ C for exp, C in zip([ry(d) for d in drift], cluster, strict=True)])
+    fixed = remove_heading_drift(imu, cluster, up, slice(0, 10))
+    # what is left is a constant: the IMU against its cluster no longer turns over the trial
+    D = np.einsum("nij,nkj->nik", fixed, cluster)
+    assert (
+        np.abs(D - D[0]).max() < 0.03 and np.abs(np.einsum("nij,nkj->nik", imu, cluster) - D[0]).max() > 0.3
+    )
