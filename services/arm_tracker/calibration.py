@@ -7,25 +7,23 @@ log-map least squares of Park & Martin (1994): X = Ã B̃⁻¹ with Ã = [α₁ 
 (B̃ likewise), projected onto SO(3); then Y = Cₖᵀ Pₖ X Zₖ, averaged over postures.
 Shoulder and elbow are solved together (the elbow's single axis cannot pin X on its own: it
 reuses the upper-arm Y of the shoulder solve), the wrist apart.
+
+`ForearmCalibration` is the other form an elbow calibration takes: two hinges in series (the
+methods that find its axes are in forearm.py); `Calibration.elbow` holds one when configured.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from common.arm_model import CALIBRATION_POSTURES_RAD, SEGMENTS, elbow, shoulder, wrist
 from common.errors import UserError
-from common.rotations import angle_between, log_so3
+from common.rotations import angle_between, exp_so3, log_so3, matrix_to_quat, quat_to_matrix
 
 MAX_CONDITION = 25.0  # above this, the postures are too alike to solve reliably
 MAX_RESIDUAL_DEG = 5.0  # a posture further than this from its known angles was not held as cued
-
-
-if TYPE_CHECKING:
-    from services.arm_tracker.forearm import ForearmCalibration
 
 
 class CalibrationError(UserError):
@@ -77,6 +75,58 @@ def solve_joint(parent: list[np.ndarray], child: list[np.ndarray], Z: list[np.nd
     return JointSolution(X, Y, cond, residual)
 
 
+def _signed_angle(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Angle about `axis` from a to b (rows), both projected onto the plane normal to the axis."""
+    a = a - np.outer(a @ axis, axis) if a.ndim == 2 else a - (a @ axis) * axis
+    b = b - np.outer(b @ axis, axis)
+    return np.arctan2(np.cross(a, b) @ axis, np.sum(np.broadcast_to(a, b.shape) * b, axis=1))
+
+
+@dataclass
+class ForearmCalibration:
+    """The elbow–forearm pair as two hinges in series (forearm.py finds the axes)."""
+
+    method: str
+    M0: np.ndarray  # relative sensor rotation at the neutral posture
+    hinge_upper: np.ndarray  # j₁ in the upper-arm sensor frame (unit)
+    twist_fore: np.ndarray  # j₂ in the forearm sensor frame (unit, proximal)
+    quality: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {
+            "method": self.method,
+            "M0_quat_wxyz": matrix_to_quat(self.M0).tolist(),
+            "hinge_upper": self.hinge_upper.tolist(),
+            "twist_fore": self.twist_fore.tolist(),
+            "quality": self.quality,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> ForearmCalibration:
+        try:
+            return cls(
+                d["method"],
+                quat_to_matrix(np.array(d["M0_quat_wxyz"], dtype=float)),
+                np.array(d["hinge_upper"], dtype=float),
+                np.array(d["twist_fore"], dtype=float),
+                dict(d.get("quality", {})),
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise CalibrationError(f"elbow calibration is malformed ({type(e).__name__}: {e})") from None
+
+    def angles(self, M: np.ndarray) -> np.ndarray:
+        """(N, 3, 3) relative rotations → (N, 2) [elbow flexion, pronation] in radians."""
+        j1 = self.hinge_upper
+        j2 = self.M0 @ self.twist_fore
+        N = np.einsum("nij,kj->nik", M, self.M0)
+        flex = _signed_angle(j2, np.einsum("nij,j->ni", N, j2), j1)
+        v = np.cross(j2, j1)
+        v /= np.linalg.norm(v)
+        Q = np.einsum("nji,njk->nik", np.array([exp_so3(j1 * a) for a in flex]), N)
+        pron = _signed_angle(v, np.einsum("nij,j->ni", Q, v), j2)
+        return np.column_stack([np.unwrap(flex), np.unwrap(pron)])
+
+
 @dataclass
 class Calibration:
     """Sensor-to-link rotations per segment; the forearm has one per joint (elbow and wrist).
@@ -96,8 +146,6 @@ class Calibration:
         return "axxb" if self.elbow is None else self.elbow.method
 
     def to_json(self) -> dict:
-        from common.rotations import matrix_to_quat
-
         out = {
             "version": 2,
             "method": self.method,
@@ -112,8 +160,6 @@ class Calibration:
 
     @classmethod
     def from_json(cls, d: dict) -> Calibration:
-        from common.rotations import quat_to_matrix
-
         try:
             X = {s: quat_to_matrix(np.array(q)) for s, q in d["X_quat_wxyz"].items()}
             fw = quat_to_matrix(np.array(d["forearm_wrist_quat_wxyz"]))
@@ -121,11 +167,7 @@ class Calibration:
             raise CalibrationError(f"calibration file is malformed ({type(e).__name__}: {e})") from None
         if set(X) != set(SEGMENTS):
             raise CalibrationError(f"calibration file must hold all of {SEGMENTS}, has {sorted(X)}")
-        elbow = None
-        if d.get("elbow") is not None:
-            from services.arm_tracker.forearm import ForearmCalibration
-
-            elbow = ForearmCalibration.from_json(d["elbow"])
+        elbow = ForearmCalibration.from_json(d["elbow"]) if d.get("elbow") is not None else None
         return cls(
             X=X,
             forearm_wrist=fw,

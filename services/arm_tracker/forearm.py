@@ -23,12 +23,10 @@ Signs: flexion positive as the elbow bends; j₂ points proximally at the neutra
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from common.rotations import exp_so3, log_so3, quat_to_matrix
-from services.arm_tracker.calibration import CalibrationError, mean_rotation, solve_joint
+from common.rotations import log_so3, quat_to_matrix
+from services.arm_tracker.calibration import CalibrationError, ForearmCalibration, mean_rotation, solve_joint
 
 
 def matrices(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -63,58 +61,6 @@ def principal_axis(w: np.ndarray) -> tuple[np.ndarray, float]:
     """Dominant direction of angular velocities and the share of their energy it explains."""
     _, s, Vt = np.linalg.svd(w, full_matrices=False)
     return Vt[0], float(s[0] ** 2 / np.sum(s**2))
-
-
-def _signed_angle(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """Angle about `axis` from a to b (rows), both projected onto the plane normal to the axis."""
-    a = a - np.outer(a @ axis, axis) if a.ndim == 2 else a - (a @ axis) * axis
-    b = b - np.outer(b @ axis, axis)
-    return np.arctan2(np.cross(a, b) @ axis, np.sum(np.broadcast_to(a, b.shape) * b, axis=1))
-
-
-@dataclass
-class ForearmCalibration:
-    method: str
-    M0: np.ndarray  # relative sensor rotation at the neutral posture
-    hinge_upper: np.ndarray  # j₁ in the upper-arm sensor frame (unit)
-    twist_fore: np.ndarray  # j₂ in the forearm sensor frame (unit, proximal)
-    quality: dict[str, float] = field(default_factory=dict)
-
-    def to_json(self) -> dict:
-        from common.rotations import matrix_to_quat
-
-        return {
-            "method": self.method,
-            "M0_quat_wxyz": matrix_to_quat(self.M0).tolist(),
-            "hinge_upper": self.hinge_upper.tolist(),
-            "twist_fore": self.twist_fore.tolist(),
-            "quality": self.quality,
-        }
-
-    @classmethod
-    def from_json(cls, d: dict) -> ForearmCalibration:
-        try:
-            return cls(
-                d["method"],
-                quat_to_matrix(np.array(d["M0_quat_wxyz"], dtype=float)),
-                np.array(d["hinge_upper"], dtype=float),
-                np.array(d["twist_fore"], dtype=float),
-                dict(d.get("quality", {})),
-            )
-        except (KeyError, TypeError, ValueError) as e:
-            raise CalibrationError(f"elbow calibration is malformed ({type(e).__name__}: {e})") from None
-
-    def angles(self, M: np.ndarray) -> np.ndarray:
-        """(N, 3, 3) relative rotations → (N, 2) [elbow flexion, pronation] in radians."""
-        j1 = self.hinge_upper
-        j2 = self.M0 @ self.twist_fore
-        N = np.einsum("nij,kj->nik", M, self.M0)
-        flex = _signed_angle(j2, np.einsum("nij,j->ni", N, j2), j1)
-        v = np.cross(j2, j1)
-        v /= np.linalg.norm(v)
-        Q = np.einsum("nji,njk->nik", np.array([exp_so3(j1 * a) for a in flex]), N)
-        pron = _signed_angle(v, np.einsum("nij,j->ni", Q, v), j2)
-        return np.column_stack([np.unwrap(flex), np.unwrap(pron)])
 
 
 def _orient_hinge(cal: ForearmCalibration, M_bent: np.ndarray) -> ForearmCalibration:

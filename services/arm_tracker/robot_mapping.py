@@ -16,7 +16,7 @@ import numpy as np
 
 from common.arm_model import JOINT_LIMITS_RAD
 from common.rotations import exp_so3_many, log_so3_many
-from services.arm_tracker.forearm import ForearmCalibration
+from services.arm_tracker.calibration import ForearmCalibration
 
 ELBOW, FOREARM_ROLL = 3, 4  # the K-Arm joints that take flexion and pronation
 

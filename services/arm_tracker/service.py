@@ -23,9 +23,15 @@ from common.arm_model import SEGMENTS
 from common.messages import CalibrationCue, Header, ImuSample, JointTarget
 from common.rotations import quat_to_matrix
 from common.service import Service
-from services.arm_tracker.calibration import Calibration, CalibrationError, calibrate, mean_rotation
+from services.arm_tracker.calibration import (
+    Calibration,
+    CalibrationError,
+    ForearmCalibration,
+    calibrate,
+    mean_rotation,
+)
 from services.arm_tracker.config import ArmTrackerConfig
-from services.arm_tracker.forearm import ForearmCalibration, calibrate_forearm, relative
+from services.arm_tracker.forearm import calibrate_forearm, relative
 from services.arm_tracker.pipeline import JointPipeline
 
 # what each elbow–forearm method needs besides the three postures (cued movement windows)

@@ -80,7 +80,7 @@ def test_a_forearm_sensor_that_turns_with_pronation_feeds_the_forearm_roll_once_
     """A distal forearm sensor (the study's mount) turns with pronation p: the AX = XB wrist frame
     turns with it and q5 loses p; the two-hinge elbow calibration puts it back into q5."""
     from common.rotations import ry, rz
-    from services.arm_tracker.forearm import ForearmCalibration
+    from services.arm_tracker.calibration import ForearmCalibration
 
     _, mounts, torso = random_rig(5)
     cal = calibrate([sensors(torso, q, mounts) for q in CALIBRATION_POSTURES_RAD])

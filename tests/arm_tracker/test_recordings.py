@@ -140,7 +140,7 @@ def test_axxb_recovers_the_angles_when_a_third_posture_pronates():
 
 
 def test_the_robot_mapping_costs_nothing_on_perpendicular_axes_and_the_carrying_angle_otherwise():
-    from services.arm_tracker.forearm import ForearmCalibration
+    from services.arm_tracker.calibration import ForearmCalibration
     from services.arm_tracker.robot_mapping import mapping_error
 
     angles = np.column_stack([np.linspace(0.1, 2.0, 50), np.linspace(-1.0, 1.0, 50)])
