@@ -51,15 +51,17 @@ def cmd_eval_arm(args: argparse.Namespace) -> int:
 
 def cmd_eval_arm_data(args: argparse.Namespace) -> int:
     from common.arm_dataset import list_arm_recordings, load_arm_recording
-    from services.arm_tracker.evaluate_recordings import evaluate_recording, plot_recording
+    from services.arm_tracker.evaluate_recordings import evaluate_recording, held_out_affine, plot_recording
 
     out = Path(args.out if args.out != "runs/eval/arm.json" else "runs/eval/arm_data.json")
-    trials = []
+    trials, evaluated = [], []
     for path in list_arm_recordings(args.data):
         rec = load_arm_recording(path)
         result, traces = evaluate_recording(rec)
         result["plot"] = str(plot_recording(traces, out.with_name(f"{out.stem}_{rec.name}.png"), rec.name))
         trials.append(result)
+        evaluated.append((rec, result, traces))
+    held_out_affine(evaluated)
     out.parent.mkdir(parents=True, exist_ok=True)
     report = {"data": str(args.data), "trials": trials}
     out.write_text(json.dumps(report, indent=2))

@@ -94,11 +94,27 @@ def _scores(est: np.ndarray, ref: np.ndarray) -> dict[str, float]:
     return {"rmse_deg": rmse, "r": corr}
 
 
+def affine_fit(est: np.ndarray, ref: np.ndarray) -> tuple[float, float]:
+    """est ≈ gain·ref + offset (radians), least squares over the samples both have."""
+    ok = np.isfinite(est) & np.isfinite(ref)
+    if ok.sum() < 3 or np.std(ref[ok]) == 0:
+        return float("nan"), float("nan")
+    gain, offset = np.linalg.lstsq(np.column_stack([ref[ok], np.ones(ok.sum())]), est[ok], rcond=None)[0]
+    return float(gain), float(offset)
+
+
+def _affine(est: np.ndarray, ref: np.ndarray, fit: tuple[float, float]) -> dict:
+    gain, offset = fit
+    return {"gain": gain, "offset_deg": float(np.rad2deg(offset)), **_scores((est - offset) / gain, ref)}
+
+
 def score_joint(est: np.ndarray, ref: np.ndarray, rec: ArmRecording) -> dict:
     ok = np.isfinite(ref)
     lag_ms = delay_ms(est[ok, None], ref[ok, None], rec.fs)
     lag = round(lag_ms * rec.fs / 1000.0)
     out = {"lag_ms": lag_ms, **_scores(est, ref)}
+    # diagnostic, fitted on the reference itself: how much of the error is a gain and an offset
+    out["affine_self"] = _affine(est, ref, affine_fit(est, ref))
     out |= {f"{k}_lag_removed": v for k, v in _scores(*_shift(est, ref, lag)).items()}
     phases = {}
     for e in rec.events:
@@ -201,6 +217,30 @@ def evaluate_recording(rec: ArmRecording) -> tuple[dict, dict]:
             if s in rec.cluster_quat
         }
     return result, traces
+
+
+def held_out_affine(trials: list[tuple[ArmRecording, dict, dict]]) -> None:
+    """Per trial, source and method: the estimate corrected by the gain and offset fitted on the
+    participant's *other* trials (same source and method), scored against this trial's reference.
+    A diagnostic of whether the proportional error is the person's and their mounts' (it carries
+    over) or the trial's; it uses a reference, so it has no live counterpart. Adds `affine_held_out`
+    to each joint's scores where another trial exists."""
+    for rec, result, traces in trials:
+        for other, _, other_traces in trials:
+            if other is rec or other.group != rec.group:
+                continue
+            for key, q in traces.items():
+                if not isinstance(key, tuple) or key not in other_traces:
+                    continue
+                source, method = key
+                joints = result["sources"][source][method].get("joints", {})
+                for k, j in enumerate(JOINTS):
+                    if j not in joints or j not in other.reference_rad:
+                        continue
+                    fit = affine_fit(other_traces[key][:, k], other.reference_rad[j])
+                    joints[j]["affine_held_out"] = {"from": other.name} | _affine(
+                        q[:, k], rec.reference_rad[j], fit
+                    )
 
 
 def plot_recording(traces: dict, path: str | Path, title: str) -> Path:

@@ -181,3 +181,20 @@ def test_heading_drift_against_the_cluster_is_turned_back_about_the_vertical():
     assert (
         np.abs(D - D[0]).max() < 0.03 and np.abs(np.einsum("nij,nkj->nik", imu, cluster) - D[0]).max() > 0.3
     )
+
+
+def test_a_gain_fitted_on_one_trial_corrects_another_of_the_same_participant_only():
+    from services.arm_tracker.evaluate_recordings import held_out_affine
+
+    trials = []
+    for k, group in enumerate(["P001", "P001", "P002"]):
+        rec = synthetic_arm(seed=k)
+        rec.name, rec.group = f"t{k}", group
+        ref = np.column_stack([rec.reference_rad[j] for j in ("elbow", "forearm_pronation")])
+        est = 1.1 * ref + 0.02  # every trial over-reads by 10 %, 1.1° off
+        joints = {j: {} for j in ("elbow", "forearm_pronation")}
+        trials.append((rec, {"sources": {"imu": {"posture": {"joints": joints}}}}, {("imu", "posture"): est}))
+    held_out_affine(trials)
+    fixed = trials[0][1]["sources"]["imu"]["posture"]["joints"]["elbow"]["affine_held_out"]
+    assert fixed["from"] == "t1" and fixed["gain"] == pytest.approx(1.1) and fixed["rmse_deg"] < 1e-9
+    assert "affine_held_out" not in trials[2][1]["sources"]["imu"]["posture"]["joints"]["elbow"]
