@@ -137,8 +137,16 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
 
     def _solve_when_ready(self) -> dict | None:
         needed = WINDOWS_NEEDED[self.config.calibration_method]
-        if len(self._captured) == 3 and all(w in self._windows for w in needed):
+        missing = [w for w in needed if w not in self._windows]
+        if len(self._captured) == 3 and not missing:
             return self._solve()
+        if len(self._captured) == 3:
+            self.log.info(
+                "three postures captured; %s calibration waits for the %s movement(s) (cued by a scenario "
+                "that has them, e.g. reach_grasp_lift_functional)",
+                self.config.calibration_method,
+                " and ".join(missing),
+            )
         return None
 
     def _elbow(self) -> ForearmCalibration:
