@@ -253,22 +253,43 @@ def cmd_latency(args: argparse.Namespace) -> int:
     return 0
 
 
+TRANSPORTS = ("tcp", "zenoh", "zenoh_fifo", "zenoh_ring", "zenoh_poll", "zenoh_shm", "bus")
+
+
 def cmd_bench_transport(args: argparse.Namespace) -> int:
     from common.bench.transport import run_transport_bench
 
+    if args.channels:
+        from common.bench.transport import run_payload_scaling
+
+        result = run_payload_scaling([int(c) for c in args.channels.split(",")], n=args.n, rate_hz=args.rate)
+        if args.json:
+            print(json.dumps(result, indent=2))
+            return 0
+        print("channels  bytes   " + "  ".join(f"{k:>10}" for k in TRANSPORTS) + "   (p50 µs)")
+        for c, r in result["sizes"].items():
+            cells = "  ".join(
+                f"{r[k]['p50_us']:10.1f}" if r.get(k, {}).get("p50_us") else f"{'-':>10}" for k in TRANSPORTS
+            )
+            print(f"{c:>8} {r['payload_bytes']:6d}   {cells}")
+        return 0
     result = run_transport_bench(n=args.n, rate_hz=args.rate, shape=args.payload, warmup=args.warmup)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for name in ("tcp", "zenoh", "zenoh_fifo", "zenoh_ring", "zenoh_poll", "bus"):
+        for name in TRANSPORTS:
             r = result[name]
+            if not r.get("n"):
+                print(f"{name:<11} {r.get('note', 'no round trips')}")
+                continue
             print(
                 f"{name:<11} p50 {r['p50_us']:8.1f} µs  p90 {r['p90_us']:8.1f}  p99 {r['p99_us']:8.1f}  n {r['n']} lost {r['lost']}"
             )
         print(
             f"bus/zenoh p50 {result['ratio_bus_vs_zenoh_p50']:.3f}   bus/tcp p50 {result['ratio_bus_vs_tcp_p50']:.3f}   "
-            f"bus/zenoh at its best ({result['zenoh_fastest_style']}) p50 {result['ratio_bus_vs_zenoh_best_p50']:.3f} "
-            f"p99 {result['ratio_bus_vs_zenoh_best_p99']:.3f}"
+            f"bus/zenoh at its best: p50 {result['ratio_bus_vs_zenoh_best_p50']:.3f} "
+            f"({result['zenoh_fastest_style']['p50']}), p99 {result['ratio_bus_vs_zenoh_best_p99']:.3f} "
+            f"({result['zenoh_fastest_style']['p99']})"
         )
     return 0
 
@@ -511,6 +532,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, default=5000, help="round trips per transport")
     p.add_argument("--rate", type=float, default=1000.0, help="round trips per second")
     p.add_argument("--payload", default="8x50", help="float32 block shape, e.g. 8x50")
+    p.add_argument(
+        "--channels",
+        help="instead: the payload-size table, sEMG blocks of 50 samples × each channel count (e.g. 8,64,256)",
+    )
     p.add_argument("--warmup", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_transport)

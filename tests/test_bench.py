@@ -21,13 +21,35 @@ def test_transport_bench_prints_all_three_transports_as_json():
         check=True,
     ).stdout
     result = json.loads(out)
-    for name in ("tcp", "zenoh", "bus"):
+    styles = ("zenoh", "zenoh_fifo", "zenoh_ring", "zenoh_poll")
+    for name in ("tcp", *styles, "bus"):
         r = result[name]
         assert r["n"] + r["lost"] == 200
         assert 0 < r["p50_us"] <= r["p90_us"] <= r["p99_us"] <= r["max_us"]
     assert result["ratio_bus_vs_zenoh_p50"] == pytest.approx(
         result["bus"]["p50_us"] / result["zenoh"]["p50_us"], rel=1e-3
     )
+    # "zenoh at its best" is the fastest receive style, and the ratio is against it
+    best = min(result[k]["p50_us"] for k in styles)
+    assert result[result["zenoh_fastest_style"]["p50"]]["p50_us"] == best
+    assert result["ratio_bus_vs_zenoh_best_p50"] == pytest.approx(result["bus"]["p50_us"] / best, rel=1e-3)
+    # shared memory: measured where this build has it (replies in shared memory counted), else said why
+    shm = result["zenoh_shm"]
+    assert (shm.get("n", 0) + shm.get("lost", 0) == 200) or "unavailable" in shm["note"]
+
+
+@pytest.mark.integration
+def test_the_payload_table_has_every_size_and_transport():
+    out = subprocess.run(
+        [sys.executable, "-m", "common.cli", "bench", "transport", "--channels", "8,64", "--n", "100", "--json"],
+        cwd=REPO, capture_output=True, text=True, timeout=180, check=True,
+    ).stdout  # fmt: skip
+    sizes = json.loads(out)["sizes"]
+    assert [sizes[c]["payload_bytes"] for c in ("8", "64")] == [1600, 12800]
+    for c in ("8", "64"):
+        assert all(
+            sizes[c][k]["n"] + sizes[c][k]["lost"] == 100 for k in ("tcp", "zenoh", "zenoh_fifo", "bus")
+        )
 
 
 def test_loop_bench_counts_every_tick_whose_work_outlasts_the_period():

@@ -34,6 +34,10 @@ RIG = "bench"
 PING_RAW, PONG_RAW = "bench/zenoh/ping", "bench/zenoh/pong"
 # the bare-zenoh receive styles, each on its own pair of keys (bench/zenoh/<style>/ping|pong)
 STYLES = ("fifo", "ring", "poll")
+# zero-copy on one machine: the ping is written into zenoh shared memory (the echo sends back
+# what it received, so the reply travels in shared memory too), taken with a FIFO channel
+SHM_KEY = "bench/zenoh/shm"
+SHM = {"transport/shared_memory/enabled": True}
 # not in the stream table: the benchmark's own streams, never part of a deployment
 PING_BUS = Stream("bench/bus/ping", Probe, writer="bench")
 PONG_BUS = Stream("bench/bus/pong", Probe, writer="bench")
@@ -69,12 +73,12 @@ def _tcp_echo_server(port: int) -> None:
 def echo_main(tcp_port: int, zenoh_endpoint: str) -> None:
     """The far end: echoes on all three transports until stdin closes."""
     threading.Thread(target=_tcp_echo_server, args=(tcp_port,), daemon=True).start()
-    with Bus(BusConfig(listen=[zenoh_endpoint]), rig=RIG, service="bench_echo") as bus:
+    with Bus(BusConfig(listen=[zenoh_endpoint], zenoh_overrides=SHM), rig=RIG, service="bench_echo") as bus:
         raw_pong = bus.session.declare_publisher(
             f"myolink/{RIG}/{PONG_RAW}", express=True, congestion_control=CC
         )
         bus.subscribe_raw(f"myolink/{RIG}/{PING_RAW}", lambda s: raw_pong.put(s.payload))
-        for style in STYLES:  # the echo side is the same callback for every style
+        for style in (*STYLES, "shm"):  # the echo side is the same callback for every style
             pong = bus.session.declare_publisher(
                 f"myolink/{RIG}/bench/zenoh/{style}/pong", express=True, congestion_control=CC
             )
@@ -133,13 +137,32 @@ def run_transport_bench(
             echo.kill()
 
 
+def run_payload_scaling(
+    channels: list[int], n: int = 2000, rate_hz: float = 500.0, samples: int = 50
+) -> dict:
+    """Round trips per payload size: sEMG blocks of `samples` × C float32 for each C (an 8-channel
+    armband to 256-channel high-density grids, ~1.6 to ~51 KB), each size its own interleaved run."""
+    sizes = {}
+    for c in channels:
+        r = run_transport_bench(n=n, rate_hz=rate_hz, shape=f"{samples}x{c}", warmup=min(200, n // 5))
+        sizes[str(c)] = {
+            "payload_bytes": samples * c * 4,
+            **{k: v for k, v in r.items() if isinstance(v, dict) and k != "config"},
+            "ratio_bus_vs_zenoh_best_p50": r["ratio_bus_vs_zenoh_best_p50"],
+            "ratio_bus_vs_zenoh_best_p99": r["ratio_bus_vs_zenoh_best_p99"],
+        }
+    return {"sizes": sizes, "config": {"n": n, "rate_hz": rate_hz, "samples": samples, "dtype": "float32"}}
+
+
 def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
     timeout_s = 0.5
     sock = socket.create_connection(("127.0.0.1", tcp_port))
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     raw_bytes = bytearray(block.tobytes())
     with Bus(
-        BusConfig(listen=["tcp/127.0.0.1:0"], connect=[endpoint]), rig=RIG, service="bench_client"
+        BusConfig(listen=["tcp/127.0.0.1:0"], connect=[endpoint], zenoh_overrides=SHM),
+        rig=RIG,
+        service="bench_client",
     ) as bus:
         raw_wait, bus_wait = _Waiter(), _Waiter()
         raw_ping = bus.session.declare_publisher(
@@ -174,6 +197,11 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
         transports = {"tcp": tcp, "zenoh": zen, "bus": bus_rt}
         for style in STYLES:
             transports[f"zenoh_{style}"] = _ChannelRoundTrip(bus.session, style, raw_bytes, timeout_s)
+        shm_note = ""
+        try:
+            transports["zenoh_shm"] = _ChannelRoundTrip(bus.session, "shm", raw_bytes, timeout_s, shm=True)
+        except Exception as e:  # a build or a machine without zenoh's shared memory: said, not fatal
+            shm_note = f"zenoh shared memory unavailable: {e}"
         # routes take a moment to form: ping each until the first echo comes back
         deadline = time.monotonic() + 15
         for name, fn in transports.items():
@@ -207,15 +235,20 @@ def _measure(block, tcp_port, endpoint, n, rate_hz, warmup, tqdm) -> dict:
     sock.close()
     out: dict = {}
     for name in names:
-        s = summary(rtts[name], "us")
+        s = summary(rtts[name], "us") if rtts[name] else {"p50_us": None, "p99_us": None, "n": 0}
         s["lost"] = lost[name]
         out[name] = s
     out["ratio_bus_vs_zenoh_p50"] = round(out["bus"]["p50_us"] / out["zenoh"]["p50_us"], 4)
-    fastest = min(("zenoh", *(f"zenoh_{s}" for s in STYLES)), key=lambda k: out[k]["p50_us"])
-    out["zenoh_fastest_style"] = fastest
-    out["ratio_bus_vs_zenoh_best_p50"] = round(out["bus"]["p50_us"] / out[fastest]["p50_us"], 4)
-    out["ratio_bus_vs_zenoh_best_p99"] = round(out["bus"]["p99_us"] / out[fastest]["p99_us"], 4)
-    out["ratio_bus_vs_tcp_p50"] = round(out["bus"]["p50_us"] / out["tcp"]["p50_us"], 4)
+    if "zenoh_shm" in transports:
+        out["zenoh_shm"]["replies_in_shared_memory"] = transports["zenoh_shm"].shm_used
+    styles = ("zenoh", *(f"zenoh_{s}" for s in STYLES))
+    best_p50 = min(styles, key=lambda k: out[k]["p50_us"])
+    best_p99 = min(styles, key=lambda k: out[k]["p99_us"])
+    out["zenoh_fastest_style"] = {"p50": best_p50, "p99": best_p99}
+    out["ratio_bus_vs_zenoh_best_p50"] = round(out["bus"]["p50_us"] / out[best_p50]["p50_us"], 4)
+    out["ratio_bus_vs_zenoh_best_p99"] = round(out["bus"]["p99_us"] / out[best_p99]["p99_us"], 4)
+    if shm_note:
+        out["zenoh_shm"] = {"note": shm_note}
     out["config"] = {
         "n": n,
         "rate_hz": rate_hz,
@@ -233,9 +266,12 @@ class _ChannelRoundTrip:
     watchdog thread puts a sentinel (seq 0, never a real one) on the reply key once a wait
     outlasts `timeout_s`, and the round trip counts as lost."""
 
-    def __init__(self, session: zenoh.Session, style: str, raw_bytes: bytearray, timeout_s: float) -> None:
+    def __init__(self, session: zenoh.Session, style: str, raw_bytes: bytearray, timeout_s: float,
+                 shm: bool = False) -> None:  # fmt: skip
         base = f"myolink/{RIG}/bench/zenoh/{style}"
         self.style, self.raw_bytes, self.timeout_s = style, raw_bytes, timeout_s
+        self.shm = zenoh.shm.ShmProvider.default_backend(64 * max(len(raw_bytes), 4096)) if shm else None
+        self.shm_used = 0  # replies that came back in shared memory
         self.ping = session.declare_publisher(f"{base}/ping", express=True, congestion_control=CC)
         self.sentinel = session.declare_publisher(f"{base}/pong", express=True, congestion_control=CC)
         handler = zenoh.handlers.RingChannel(64) if style == "ring" else zenoh.handlers.FifoChannel(64)
@@ -262,10 +298,19 @@ class _ChannelRoundTrip:
                 sample = self.sub.try_recv()
         else:
             self.deadline = time.perf_counter() + self.timeout_s
-            self.ping.put(bytes(self.raw_bytes))
+            self.ping.put(self._payload())
             sample = self.sub.recv()
             self.deadline = float("inf")
+        if self.shm is not None and sample is not None and sample.payload.as_shm() is not None:
+            self.shm_used += 1
         return sample is not None and int.from_bytes(sample.payload.to_bytes()[:8]) == i
+
+    def _payload(self):
+        if self.shm is None:
+            return bytes(self.raw_bytes)
+        buf = self.shm.alloc(len(self.raw_bytes), zenoh.shm.BlockOn(zenoh.shm.GarbageCollect()))
+        buf[:] = self.raw_bytes
+        return zenoh.ZBytes(buf)
 
 
 if __name__ == "__main__":
