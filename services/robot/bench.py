@@ -89,12 +89,13 @@ def bench_robot(
     }
 
 
-def replay_trace(recording: str, out: str) -> dict:
+def replay_trace(recording: str, out: str, until_s: float = 0.0) -> dict:
     """The robot service, in process on the fake bus, fed a recording's joint targets and hand
     intents at the times the recorder received them, 1 ms a step; while the hand grasps, each
     step's contact normal forces go to `out` (CSV), per finger and per link (p, m, d, tip), with
     the desired force and the touch sensors' sum. How the grasp-force spikes were found
-    (docs/results.md, "Robot"): the live run's commands, replayed, step by step."""
+    (docs/results.md, "Robot"): the live run's commands, replayed, step by step. The service
+    wakes every `steps_per_wake` steps, as live; `until_s` > 0 stops that far into the recording."""
     import mujoco
 
     from common import keys, streams
@@ -113,8 +114,12 @@ def replay_trace(recording: str, out: str) -> dict:
     if not msgs:
         raise SystemExit(f"{recording}: no joint targets or hand intents to replay")
     msgs.sort(key=lambda x: x[0])
+    if until_s > 0:
+        msgs = [m for m in msgs if m[0] - msgs[0][0] <= until_s * 1e9]
     clock = FakeClock(start_ns=msgs[0][0] - 10_000_000)
-    svc = RobotService(RobotConfig(), FakeBus(service="robot", clock=clock))
+    config = RobotConfig()
+    wake_s = config.steps_per_wake * 1e-3
+    svc = RobotService(config, FakeBus(service="robot", clock=clock))
     svc.start()
     sim, model, data = svc.sim, svc.sim.model, svc.sim.data
     links = [f"{f}_{k}" for f in FINGERS for k in ("p", "m", "d", "tip")]
@@ -129,9 +134,13 @@ def replay_trace(recording: str, out: str) -> dict:
     rows = []
     k = 0
     for step in tqdm(
-        range(int((msgs[-1][0] - clock()) / 1e6)), desc="replay", unit="step", mininterval=1.0, leave=False
+        range(int((msgs[-1][0] - clock()) / 1e9 / wake_s)),
+        desc="replay",
+        unit="wake",
+        mininterval=1.0,
+        leave=False,
     ):
-        now = clock.advance(0.001)
+        now = clock.advance(wake_s)
         while k < len(msgs) and msgs[k][0] <= now:
             svc.bus.inject(msgs[k][1], msgs[k][2])
             k += 1
@@ -149,7 +158,7 @@ def replay_trace(recording: str, out: str) -> dict:
             per_link[link_of[hand]] += abs(force6[0])
         rows.append(
             [
-                step * 1e-3,
+                step * wake_s,
                 svc.gesture == "power",
                 svc.force_cmd,
                 sum(sim.fingertip_forces().values()),

@@ -34,6 +34,7 @@ def register(cli: CommandLine) -> None:
         default="robot_trace.csv",
         help="with --replay: per-step contact forces per finger link (CSV)",
     )
+    p.add_argument("--until", type=float, default=0.0, help="with --replay: stop this many seconds in")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
 
@@ -122,7 +123,7 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     from services.robot.bench import bench_robot, replay_trace
 
     if args.replay:
-        result = replay_trace(args.replay, args.trace)
+        result = replay_trace(args.replay, args.trace, args.until)
         print(json.dumps(result, indent=2) if args.json else
               f"traced {result['steps_traced']} steps to {result['trace']}: power-grasp peak {result['power_peak_n']:.1f} N "
               f"at {result['power_peak_t_s']:.3f} s ({result['peak_link']}), peak desired {result['power_peak_desired_n']:.1f} N")  # fmt: skip
