@@ -238,6 +238,20 @@ class Subscription(Generic[M]):
         self._z.undeclare()
 
 
+def reply_dict(payload: bytes, ok: bool) -> dict:
+    """A control reply as a dict. Ours are JSON objects; zenoh's own error replies are not (one
+    with an empty payload came from a service shutting down mid-query, and decoding it killed
+    the clock-sync thread): anything else becomes {'error': what it said}."""
+    try:
+        answer = json.loads(payload) if payload else None
+    except (ValueError, UnicodeDecodeError):
+        answer = None
+    if isinstance(answer, dict):
+        return answer
+    text = payload.decode("utf-8", "replace").strip()
+    return {"error": text or ("an empty reply" if ok else "an error reply without a message")}
+
+
 class Bus:
     """A zenoh session for one service of one rig. Use as a context manager: it always closes."""
 
@@ -375,10 +389,8 @@ class Bus:
         key = keys.key(self.rig, keys.ctl(service, verb) if service != "*" else f"ctl/*/{verb}")
         replies = self.session.get(key, payload=json.dumps(request or {}), timeout=timeout_s)
         for reply in replies:
-            if reply.ok is not None:
-                answers.append(json.loads(reply.ok.payload.to_bytes()))
-            else:
-                answers.append(json.loads(reply.err.payload.to_bytes()))
+            ok = reply.ok is not None
+            answers.append(reply_dict((reply.ok if ok else reply.err).payload.to_bytes(), ok))
         return answers
 
     # -- liveliness ------------------------------------------------------------------------------

@@ -16,11 +16,14 @@ wall clock is stepped (NTP, by hand) changes nothing here.
 from __future__ import annotations
 
 import collections
+import logging
 import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
+
+log = logging.getLogger("myolink.clocksync")
 
 # before a drift has been measured (a span of MIN_SPAN_S), the rate error assumed at most: quartz
 # is specified to ±20–100 ppm; virtual machines and cheap boards have been seen worse
@@ -145,6 +148,7 @@ class OffsetTracker:
         self.wanted_ns: dict[str, int] = {}
         self.established_ms: dict[str, float] = {}
         self._next_ns: dict[str, int] = {}
+        self.failures = 0  # exchanges that raised (logged; the thread goes on)
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
@@ -175,7 +179,12 @@ class OffsetTracker:
             for service in list(self.wanted_ns):
                 if now < self._next_ns.get(service, 0) or self._stop.is_set():
                     continue
-                self._refresh(service)
+                try:
+                    self._refresh(service)
+                except Exception as e:  # one bad exchange must not end this process's clock sync
+                    self.failures += 1
+                    self._next_ns[service] = now + 500_000_000
+                    log.warning("clock exchange with %s failed: %r", service, e)
             self._wake.wait(0.25)
             self._wake.clear()
 

@@ -88,3 +88,35 @@ def test_without_a_drift_yet_the_bound_assumes_the_worst_rate():
     rc.add(Offset(5_000, 1_000, 0))
     assert rc.uncertainty_at(0) == 500
     assert rc.uncertainty_at(1_000_000_000) == 500 + 500_000  # 1 s at 500 ppm
+
+
+def test_a_reply_that_is_not_ours_becomes_an_error_not_an_exception():
+    from common.bus import reply_dict
+
+    assert reply_dict(b'{"mono_ns": 5}', ok=True) == {"mono_ns": 5}
+    assert reply_dict(b"", ok=False) == {"error": "an error reply without a message"}
+    assert reply_dict(b"Timeout", ok=False) == {"error": "Timeout"}
+    assert reply_dict(b"[1, 2]", ok=True) == {"error": "[1, 2]"}
+    assert reply_dict(b"\xff\xfe", ok=False)["error"]
+
+
+def test_the_clock_sync_thread_outlives_an_exchange_that_raises():
+    import time
+
+    from common.clocksync import OffsetTracker
+
+    calls = []
+
+    def ask(service, verb, timeout_s=0.3):
+        calls.append(service)
+        if len(calls) == 1:
+            raise ValueError("a reply nobody could decode")
+        return [{"mono_ns": time.monotonic_ns()}]
+
+    tracker = OffsetTracker(ask, time.monotonic_ns, own="me", rounds=1)
+    tracker.want("other")
+    deadline = time.monotonic() + 5
+    while tracker.get("other") is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    tracker.stop()
+    assert tracker.failures == 1 and tracker.get("other") is not None
