@@ -128,12 +128,16 @@ def eval_gesture(args: argparse.Namespace) -> dict:
     if args.synthetic:
         from services.hand_tracker.evaluate_synthetic import evaluate_synthetic
 
-        r = evaluate_synthetic()
+        r = evaluate_synthetic(adaptive_window=not args.fixed_window)
         return {k: r[k] for k in ("accuracy", "accuracy_note", "decision_delay_ms")}
     from services.hand_tracker.evaluate import evaluate_gesture
 
     return evaluate_gesture(
-        args.data, window_s=args.window_ms / 1e3, train_fraction=args.train_fraction, features=args.features
+        args.data,
+        window_s=args.window_ms / 1e3,
+        train_fraction=args.train_fraction,
+        features=args.features,
+        adaptive_window=not args.fixed_window,
     )
 
 
@@ -226,6 +230,11 @@ def add_eval_commands(ev) -> None:
     )
     p.add_argument(
         "--features", choices=["mav", "td"], default="mav", help="log-MAV (the paper) or Hudgins TD"
+    )
+    p.add_argument(
+        "--fixed-window",
+        action="store_true",
+        help="decide on the window only, never the half-length one while the pattern changes (the decoder before 2026-12-18)",
     )
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")

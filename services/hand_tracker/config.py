@@ -11,6 +11,13 @@ class HandTrackerConfig(ServiceConfig):
     # them, as `myolink train` would (false: a missing model is an error, exit 2)
     train_if_missing: bool = True
     n_channels: int = 8  # the models must be trained for this many channels
-    vote: int = 5  # majority vote over this many decisions
+    # majority vote over this many decisions (5 ms apart at 5-sample blocks). Chosen with the window
+    # rule on 3DC validation + the synthetic session (docs/hand_tracker.md, 2026-12-18): 3 or 1 decide
+    # 5-10 ms sooner but flicker more (3DC 8.7 / 12.4 switches/s vs 7.6) and lose accuracy
+    vote: int = 5
+    # read the half-length MAV window while the sEMG pattern changes (onset.py): decisions 8-15 ms
+    # sooner after a change on the synthetic operator for -0.002 validation accuracy; false: the
+    # model's window only (the decoder before 2026-12-18)
+    adaptive_window: bool = True
     max_input_age_ms: float = 100.0  # older sEMG: publish nothing, mark degraded
     warmup_s: float = 0.3  # no intents until the feature windows are full

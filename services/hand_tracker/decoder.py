@@ -1,6 +1,7 @@
 """sEMG blocks → hand intent, causally (pure): what the service runs on every block.
 
-Gesture: log-MAV → ELM → majority vote, gated by an activity threshold (below it: rest).
+Gesture: log-MAV → ELM → majority vote, gated by an activity threshold (below it: rest); each
+decision reads the model's window, or its half-length one while the pattern changes (onset.py).
 Force: the envelope through the current grasp's estimator, clamped to [0, f_max]; 0 unless the
 gesture is a grasp. Channel health: a flat (dead) or saturated channel is reported.
 """
@@ -13,6 +14,7 @@ import numpy as np
 
 from services.hand_tracker.features import FeatureStream
 from services.hand_tracker.models import ForceModel, GestureModel
+from services.hand_tracker.onset import choose_window
 from services.hand_tracker.voting import MajorityVote
 
 GRASP_FORCE_MAX_N = {"power": 35.0, "pinch": 15.0}
@@ -58,9 +60,18 @@ class ChannelMonitor:
 
 
 class IntentDecoder:
-    def __init__(self, gesture: GestureModel, force: ForceModel, vote: int = 5) -> None:
+    def __init__(
+        self, gesture: GestureModel, force: ForceModel, vote: int = 5, adaptive_window: bool = True
+    ) -> None:
         self.gesture_model, self.force_model = gesture, force
-        self.features = FeatureStream(gesture.rate_hz, gesture.n_channels, mav_s=gesture.window_s)
+        # a model without a change threshold (an older file) has no fast window to switch to
+        self.adaptive = (
+            adaptive_window and bool(gesture.fast_window_s) and np.isfinite(gesture.change_threshold)
+        )
+        fast_s = gesture.fast_window_s if self.adaptive else None
+        self.features = FeatureStream(
+            gesture.rate_hz, gesture.n_channels, mav_s=gesture.window_s, fast_mav_s=fast_s
+        )
         self.vote = MajorityVote(vote)
         self.monitor = ChannelMonitor(gesture.rate_hz, gesture.n_channels)
         self._grasp: str | None = None
@@ -68,12 +79,16 @@ class IntentDecoder:
     def __call__(self, block: np.ndarray) -> Intent:
         self.monitor(block)
         f = self.features(block)
-        mav = f.mav[-1]
         elm = self.gesture_model.elm
-        if mav.sum() < self.gesture_model.rest_threshold:
+        x = np.log(f.mav[-1] + 1e-6)
+        if self.adaptive:
+            x = choose_window(
+                x, np.log(f.mav_fast[-1] + 1e-6), elm.scale, self.gesture_model.change_threshold
+            )[0][0]
+        if np.exp(x).sum() < self.gesture_model.rest_threshold:
             raw, probs = "rest", {c: float(c == "rest") for c in elm.classes}
         else:
-            p = elm.probabilities(np.log(mav + 1e-6))[0]
+            p = elm.probabilities(x)[0]
             raw, probs = (
                 elm.classes[int(np.argmax(p))],
                 {c: float(v) for c, v in zip(elm.classes, p, strict=True)},

@@ -25,6 +25,7 @@ from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of, hudgins_td
 from services.hand_tracker.force import ForceEstimator, make_estimator
 from services.hand_tracker.metrics import prmse, r2_score, summarise
+from services.hand_tracker.onset import FAST_FRACTION, choose_window, fit_change_threshold
 from services.hand_tracker.voting import MajorityVote
 
 FORCE_MODELS = ("linear", "quadratic", "log", "log_compensated", "ridge_mav")
@@ -220,6 +221,12 @@ def gesture_windows(rec: Recording, window_s: float, hop_s: float, features: str
     return np.log(mav[idx] + 1e-6), idx
 
 
+def fast_windows(rec: Recording, window_s: float, idx: np.ndarray) -> np.ndarray:
+    """Log-MAV over the fast window (onset.py) at the rows gesture_windows gave."""
+    mav = features_of(rec.emg.astype(np.float64), rec.fs, mav_s=FAST_FRACTION * window_s).mav
+    return np.log(mav[idx] + 1e-6)
+
+
 def gesture_splits(recs: list[Recording], train_fraction: float | None = None) -> dict[str, dict[str, list[Recording]]]:  # fmt: skip
     """Train and test trials per group (subject).
 
@@ -282,21 +289,29 @@ def _rep_number(r: Recording) -> float:
 
 def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 0.01,
                      hidden_per_class: int = 10, vote: int = 5, stable: int = 5, seed: int = 0,
-                     train_fraction: float | None = None, features: str = "mav") -> dict:  # fmt: skip
+                     train_fraction: float | None = None, features: str = "mav",
+                     adaptive_window: bool = True) -> dict:  # fmt: skip
+    """As the decoder decides: each row reads the window, or the fast one while the pattern changes
+    (onset.py: the change threshold from the training trials only; log-MAV features only)."""
     recs = [load_recording(p) for p in list_recordings(folder)]
     groups = gesture_splits(recs, train_fraction)
+    adaptive = adaptive_window and features == "mav"
     per_group = {}
     all_true, all_pred, delays = [], [], []
     for group, sets in sorted(groups.items()):
-        X, y = [], []
+        X, F, y = [], [], []
         for r in sets["train"]:
-            f, _ = gesture_windows(r, window_s, hop_s, features)
+            f, idx = gesture_windows(r, window_s, hop_s, features)
             X.append(f)
+            F.append(fast_windows(r, window_s, idx) if adaptive else f)
             y += [r.label] * len(f)
         model = ExtremeLearningMachine(hidden_per_class, seed).fit(np.concatenate(X), y)
+        change = fit_change_threshold(np.concatenate(X), np.concatenate(F), model.scale) if adaptive else None
         true, pred = [], []
         for r in sets["test"]:
             f, idx = gesture_windows(r, window_s, hop_s, features)
+            if adaptive:
+                f = choose_window(f, fast_windows(r, window_s, idx), model.scale, change)[0]
             voter = MajorityVote(vote)
             decisions = [voter(p) for p in model.predict(f)]
             true += [r.label] * len(decisions)
@@ -315,7 +330,9 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
         else f"file names, else first {train_fraction:g} of reps",
         "features": features,
         "window_ms": window_s * 1e3,
+        "fast_window_ms": FAST_FRACTION * window_s * 1e3 if adaptive else None,
         "hop_ms": hop_s * 1e3,
+        "vote": vote,
         "classes": classes,
         "balanced_accuracy": balanced_accuracy(all_true, all_pred, classes),
         "per_group": per_group,

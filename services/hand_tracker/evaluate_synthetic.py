@@ -12,14 +12,15 @@ from services.hand_tracker.decoder import IntentDecoder
 from services.hand_tracker.training import fit_force, fit_gesture, synthetic_session
 
 
-def evaluate_synthetic(train_seed: int = 1, test_seed: int = 2, block: int = 5, stable: int = 3) -> dict:
+def evaluate_synthetic(train_seed: int = 1, test_seed: int = 2, block: int = 5, stable: int = 3,
+                       adaptive_window: bool = True) -> dict:  # fmt: skip
     from common.world.scenario import load_scenario
     from services.hand_tracker.force import Logarithmic
 
     train = synthetic_session(seed=train_seed)
     gesture, force = fit_gesture(train), fit_force(train)
     test = synthetic_session(seed=test_seed, scenario=load_scenario("reach_grasp_lift"))
-    dec = IntentDecoder(gesture, force)
+    dec = IntentDecoder(gesture, force, adaptive_window=adaptive_window)
     n = len(test.emg) // block
     out_g, out_f, t_idx = [], [], []
     for i in range(n):

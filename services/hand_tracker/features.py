@@ -70,30 +70,35 @@ class Features(NamedTuple):
     mav: np.ndarray  # (n, C) per-channel MAV over the classifier window (50 ms)
     envelope: np.ndarray  # (n,) L2 norm across channels, averaged over the force window (250 ms)
     mav_force: np.ndarray  # (n, C) per-channel MAV over the force window (the ridge model's input)
+    mav_fast: np.ndarray | None = None  # (n, C) MAV over a shorter window, if asked for (onset.py)
 
 
 class FeatureStream:
     """One block in → per-sample features, all causal."""
 
-    def __init__(
-        self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25
-    ) -> None:
+    def __init__(self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25,
+                 fast_mav_s: float | None = None) -> None:  # fmt: skip
         self.rate_hz = rate_hz
         self.n_channels = n_channels
         self.bandpass = BandPass(rate_hz, n_channels)
         self.mav = MovingAverage(samples_for(mav_s, rate_hz), n_channels)
+        self.mav_fast = MovingAverage(samples_for(fast_mav_s, rate_hz), n_channels) if fast_mav_s else None
         self.envelope = MovingAverage(samples_for(envelope_s, rate_hz), 1)
         self.mav_force = MovingAverage(samples_for(envelope_s, rate_hz), n_channels)
 
     def __call__(self, block: np.ndarray) -> Features:
         y = self.bandpass(block)
         rect = np.abs(y)
-        return Features(self.mav(rect), self.envelope(np.linalg.norm(y, axis=1))[:, 0], self.mav_force(rect))
+        fast = self.mav_fast(rect) if self.mav_fast is not None else None
+        return Features(
+            self.mav(rect), self.envelope(np.linalg.norm(y, axis=1))[:, 0], self.mav_force(rect), fast
+        )
 
 
-def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25) -> Features:
+def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25,
+                fast_mav_s: float | None = None) -> Features:  # fmt: skip
     """Whole-recording version of FeatureStream (the same causal filters, one call)."""
-    return FeatureStream(rate_hz, emg.shape[1], mav_s, envelope_s)(emg)
+    return FeatureStream(rate_hz, emg.shape[1], mav_s, envelope_s, fast_mav_s)(emg)
 
 
 def moving_sum(x: np.ndarray, n: int) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Versioned model files of the hand tracker, and the one loader that checks them.
 
 gesture: JSON {"kind": "gesture", "version", "n_channels", "rate_hz", "window_s", "elm": {...},
-"rest_threshold"}. force: JSON {"kind": "force", "version", "n_channels", "per_grasp": {grasp:
+"rest_threshold", "fast_window_s", "change_threshold"} (the last two: onset.py; a file without
+them decides on the one window, as before). force: JSON {"kind": "force", "version", "n_channels", "per_grasp": {grasp:
 estimator params}} or a TCN `.npz` (see tcn.py). A missing, corrupt or mismatched file is a
 clear error at start, naming the file and what to do.
 """
@@ -63,9 +64,12 @@ def check_channels(path: Path, kind: str, trained: int, stream: int | None) -> N
 
 class GestureModel:
     def __init__(self, elm: ExtremeLearningMachine, n_channels: int, rate_hz: float, window_s: float,
-                 rest_threshold: float) -> None:  # fmt: skip
+                 rest_threshold: float, fast_window_s: float | None = None,
+                 change_threshold: float = math.inf) -> None:  # fmt: skip
         self.elm, self.n_channels, self.rate_hz = elm, n_channels, rate_hz
         self.window_s, self.rest_threshold = window_s, rest_threshold
+        # the shorter window read while the pattern changes, and the distance that says so (onset.py)
+        self.fast_window_s, self.change_threshold = fast_window_s, change_threshold
 
     def save(self, path: str | Path) -> Path:
         p = Path(path)
@@ -73,6 +77,8 @@ class GestureModel:
         p.write_text(json.dumps({
             "kind": "gesture", "version": MODEL_VERSION, "n_channels": self.n_channels, "rate_hz": self.rate_hz,
             "window_s": self.window_s, "rest_threshold": self.rest_threshold, "elm": self.elm.to_dict(),
+            "fast_window_s": self.fast_window_s,
+            "change_threshold": None if math.isinf(self.change_threshold) else self.change_threshold,
         }))  # fmt: skip
         return p
 
@@ -80,8 +86,10 @@ class GestureModel:
     def load(cls, path: str | Path, n_channels: int | None = None) -> GestureModel:
         p = Path(path)
         d = _read_json(p, "gesture")
+        change = d.get("change_threshold")
         m = _construct(p, "gesture", lambda: cls(ExtremeLearningMachine.from_dict(d["elm"]), int(d["n_channels"]),
-                       float(d["rate_hz"]), float(d["window_s"]), float(d["rest_threshold"])))  # fmt: skip
+                       float(d["rate_hz"]), float(d["window_s"]), float(d["rest_threshold"]),
+                       d.get("fast_window_s"), math.inf if change is None else float(change)))  # fmt: skip
         check_channels(p, "gesture", m.n_channels, n_channels)
         return m
 

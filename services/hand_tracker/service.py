@@ -32,7 +32,7 @@ class HandTrackerService(Service[HandTrackerConfig]):
             self._fit_and_save(seed=1)
         gesture = GestureModel.load(c.gesture_model, c.n_channels)
         force = ForceModel.load(c.force_model, c.n_channels, rate_hz=gesture.rate_hz)
-        self.decoder = IntentDecoder(gesture, force, vote=c.vote)
+        self.decoder = IntentDecoder(gesture, force, vote=c.vote, adaptive_window=c.adaptive_window)
         self.rate_hz = gesture.rate_hz
         self._lock = threading.Lock()
         self._stale = True
@@ -101,7 +101,9 @@ class HandTrackerService(Service[HandTrackerConfig]):
     def _train(self, seed: int) -> None:
         gesture, force = self._fit_and_save(seed)
         with self._lock:
-            self.decoder = IntentDecoder(gesture, force, vote=self.config.vote)
+            self.decoder = IntentDecoder(
+                gesture, force, vote=self.config.vote, adaptive_window=self.config.adaptive_window
+            )
         self.bus.counters.add("trainings")
         self.log.info("retrained on a synthetic cued session (seed %d) and swapped the models in", seed)
 

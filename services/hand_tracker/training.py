@@ -15,6 +15,7 @@ from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of
 from services.hand_tracker.force import CompensatedLog
 from services.hand_tracker.models import ForceModel, GestureModel
+from services.hand_tracker.onset import FAST_FRACTION, fit_change_threshold
 
 GRASPS = ("power", "pinch")
 SETTLE_S = 0.3  # the first 300 ms after a cue are left out of training: the muscles are still changing
@@ -82,17 +83,19 @@ def synthetic_session(seed: int = 0, n_channels: int = 8, rate_hz: float = 1000.
 
 def fit_gesture(s: Session, window_s: float = 0.05, hop_s: float = 0.01, hidden_per_class: int = 10,
                 seed: int = 0) -> GestureModel:  # fmt: skip
-    f = features_of(s.emg.astype(np.float64), s.rate_hz, mav_s=window_s)
+    fast_s = FAST_FRACTION * window_s
+    f = features_of(s.emg.astype(np.float64), s.rate_hz, mav_s=window_s, fast_mav_s=fast_s)
     idx = np.arange(round(window_s * s.rate_hz), len(s.emg), max(1, round(hop_s * s.rate_hz)))
     idx = idx[s.settled[idx]]
     X = np.log(f.mav[idx] + 1e-6)
     y = s.labels[idx]
     elm = ExtremeLearningMachine(hidden_per_class, seed).fit(X, y)
+    change = fit_change_threshold(X, np.log(f.mav_fast[idx] + 1e-6), elm.scale)
     activity = f.mav[idx].sum(axis=1)
     rest, active = activity[y == "rest"], activity[y != "rest"]
     # gate between the loudest rest and the quietest activity (geometric middle of the two)
     threshold = float(np.sqrt(np.percentile(rest, 99) * np.percentile(active, 2))) if len(active) else np.inf
-    return GestureModel(elm, s.emg.shape[1], s.rate_hz, window_s, threshold)
+    return GestureModel(elm, s.emg.shape[1], s.rate_hz, window_s, threshold, fast_s, change)
 
 
 def fit_force(s: Session) -> ForceModel:
