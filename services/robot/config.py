@@ -9,10 +9,6 @@ class RobotConfig(ServiceConfig):
     # physics steps per wake-up of the loop (Python's share: inputs, setpoints, the grasp force
     # loop): 2 → the loop wakes at 500 Hz; 1 is the old 1 kHz Python loop
     steps_per_wake: int = 2
-    # a higher scheduler weight for the robot's process (it uses ~30 % of a core): on a busy
-    # 2-core machine the loop then wakes on time (`myolink bench loop` under load, 2026-12-18:
-    # 4.3 % / 1.3 % of ticks late at nice 0, 0.65 % / 0.23 % at -10); refused without root
-    nice: int = -10
     state_rate_hz: float = 100.0
     scene_rate_hz: float = 20.0  # robot/scene: body poses for viewers (Foxglove's 3D panel)
     max_target_age_ms: float = 100.0  # older joint targets: hold position and damp

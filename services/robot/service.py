@@ -89,10 +89,8 @@ class RobotService(Service[RobotConfig]):
             self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
             self._step_count += due - MAX_CATCH_UP
             due = MAX_CATCH_UP
-        while due > 0:  # a late wake-up catches up in wake-sized pieces: the grasp force loop and
-            n = min(due, self.config.steps_per_wake)  # the setpoints never go longer unupdated
-            self._advance(now, n)
-            due -= n
+        if due > 0:  # a late wake-up steps all it owes at once: catching up in wake-sized pieces
+            self._advance(now, due)  # cost CPU a loaded machine did not have (docs/results.md)
 
     def _advance(self, now: int, nstep: int) -> None:
         """One wake-up: take the newest inputs, set the servos, step the physics `nstep` times."""
