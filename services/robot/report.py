@@ -158,9 +158,9 @@ def cycle_outcomes(
     phase returns to the scenario's first), from the recorded robot states (the recorder's
     receive times, one clock for both): the cylinder grasped (a power grasp with two fingers
     pressing), lifted, held (lifted and pressed, seconds), dropped while in the power grasp,
-    back on its pedestal once released (every state from the grasp's end until the lab
-    assistant's first reset, or the cycle's end); the cube pinched (index and thumb pressing,
-    seconds) and left on its pedestal; and how many objects the assistant put back."""
+    back on its pedestal once released (every state from the grasp's end to the cycle's end); the cube pinched (index and thumb pressing,
+    seconds) and left on its pedestal; and how many objects the assistant put back. An object
+    that falls shows in the states before the assistant's next round, so every state counts."""
     first = phase_log[0][1]
     starts = [
         t for k, (t, p) in enumerate(phase_log) if p == first and (k == 0 or phase_log[k - 1][1] != first)
@@ -176,14 +176,12 @@ def cycle_outcomes(
         row = {"cycle": c, "start_s": (t0 - starts[0]) / 1e9, "complete": c + 1 < len(starts), "grasped": False, "lifted_m": 0.0, "held_s": 0.0,
                "dropped": False, "released_on_pedestal": None, "pinch_held_s": 0.0, "cube_dropped": False,
                "objects_reset": 0}  # fmt: skip
-        last_power, reset_at = None, None
+        last_power = None
         for i in idx:
             s = states[i]
             lift = s.object_pos_m["cylinder"][2] - home["cylinder"]
             pressing = sum(f > TOUCH_N for f in s.fingertip_force_n.values())
-            if "objects_reset" in s.flags:
-                row["objects_reset"] += 1
-                reset_at = i if reset_at is None else reset_at
+            row["objects_reset"] += "objects_reset" in s.flags
             if s.gesture == "power":
                 last_power = i
                 row["grasped"] |= pressing >= 2
@@ -193,14 +191,11 @@ def cycle_outcomes(
             tips = s.fingertip_force_n
             if s.gesture == "pinch" and min(tips.get("index", 0.0), tips.get("thumb", 0.0)) > TOUCH_N:
                 row["pinch_held_s"] += dt[i]
-            if reset_at is None:
-                row["cube_dropped"] |= s.object_pos_m["cube"][2] < home["cube"] - 0.01
+            # fallen shows in the states before the assistant's next round (once a second) puts
+            # it back, so every state counts; one put back stands on its mark again
+            row["cube_dropped"] |= s.object_pos_m["cube"][2] < home["cube"] - 0.01
         if last_power is not None and row["lifted_m"] > LIFT_MIN_M:
-            after = [
-                i
-                for i in idx
-                if i > last_power and (reset_at is None or i < reset_at or reset_at < last_power)
-            ]
+            after = [i for i in idx if i > last_power]
             row["released_on_pedestal"] = bool(after) and all(
                 abs(states[i].object_pos_m["cylinder"][2] - home["cylinder"]) < 0.01 for i in after
             )

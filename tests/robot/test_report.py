@@ -122,12 +122,14 @@ def test_each_cycle_has_its_own_outcome_judged_before_the_assistant_puts_things_
     from services.robot.report import cycle_outcomes
 
     z0 = 0.80
-    # cycle 0: grasp, lift 9 cm for 2 s, set down on the pedestal; cycle 1: lifted, then the
-    # released cylinder lies on the table (z − 3 cm) until the assistant puts it back
+    # cycle 0: grasp, lift 9 cm for 2 s, set down on the pedestal; cycle 1: the assistant puts
+    # back what cycle 0 left (as it does at a cycle's start), lifted, then the released cylinder
+    # lies on the table (z − 3 cm) until the assistant puts it back
     one = ([scene_state(k, "open", z0, 0.0) for k in range(0, 500, 10)]
            + [scene_state(k, "power", z0 + 0.09, 5.0) for k in range(500, 2500, 10)]
            + [scene_state(k, "open", z0, 0.0) for k in range(2500, 3000, 10)])  # fmt: skip
-    two = ([scene_state(k, "power", z0 + 0.09, 5.0) for k in range(3000, 4000, 10)]
+    two = ([scene_state(3000, "open", z0, 0.0, ("objects_reset",))]
+           + [scene_state(k, "power", z0 + 0.09, 5.0) for k in range(3010, 4000, 10)]
            + [scene_state(k, "open", z0 - 0.03, 0.0) for k in range(4000, 4500, 10)]
            + [scene_state(4500, "open", z0, 0.0, ("objects_reset",))]
            + [scene_state(k, "open", z0, 0.0) for k in range(4510, 5000, 10)])  # fmt: skip
@@ -147,4 +149,7 @@ def test_each_cycle_has_its_own_outcome_judged_before_the_assistant_puts_things_
         and cycles[0]["held_s"] == pytest.approx(2.0)
     )
     assert cycles[0]["lifted_m"] == pytest.approx(0.09) and cycles[0]["objects_reset"] == 0
-    assert cycles[1]["released_on_pedestal"] is False and cycles[1]["objects_reset"] == 1
+    assert cycles[1]["released_on_pedestal"] is False and cycles[1]["objects_reset"] == 2
+    # a cube knocked off after a reset early in the cycle still counts as dropped
+    states[-10].object_pos_m["cube"][2] = 0.70
+    assert cycle_outcomes(states, log_ns, phases)[1]["cube_dropped"]
