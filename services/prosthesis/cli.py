@@ -12,8 +12,16 @@ from common.cli import CommandLine
 def register(cli: CommandLine) -> None:
     p = cli.eval.add_parser("prosthesis", help="prosthesis force control: the paper's Table 1 and Fig. 14")
     p.add_argument("--seconds", type=float, default=14.0, help="length of each trial")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="first seed; trial i uses seed + i")
+    p.add_argument(
+        "--trials", type=int, default=5, help="seeded benches per cell (stiffness, offsets, sensors)"
+    )
     p.add_argument("--objects", help="comma-separated objects (default: all four)")
+    p.add_argument("--modes", help="comma-separated force laws (default: mpc,admittance,pid)")
+    p.add_argument(
+        "--ideal-plant", action="store_true", help="without the bench's difficulties (the old plant)"
+    )
+    p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_prosthesis)
@@ -33,10 +41,14 @@ def summary_lines(summary: dict) -> list[str]:
 
 
 def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
+    from services.prosthesis.config import PlantConfig
     from services.prosthesis.evaluate import evaluate_prosthesis, plot_trials
 
     objects = args.objects.split(",") if args.objects else None
-    result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, objects=objects)
+    modes = args.modes.split(",") if args.modes else None
+    plant = PlantConfig.ideal() if args.ideal_plant else None
+    result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, trials=args.trials, objects=objects,
+                                         modes=modes, plant=plant, progress=not args.no_progress)  # fmt: skip
     out = Path(args.out)
     result["plot"] = plot_trials(traces, str(out.with_suffix(".png")))
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -44,13 +56,29 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"{'object':<18} {'mode':<11} {'constant RMSE (paper)':>22} {'varying RMSE (paper)':>22}")
-    for o, modes in result["paper_rmse_comparison"].items():
-        for m, cells in modes.items():
-            c, v = cells["constant"], cells["varying"]
-            print(
-                f"{o:<18} {m:<11} {c['ours']:>12.3f} ({c['paper']:.2f}) {v['ours']:>13.3f} ({v['paper']:.2f})"
-            )
-    ms = result["mpc_solve_ms"]
-    print(f"MPC solve p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms; plot: {result['plot']}")
+    print(
+        f"{result['trials']} trials per cell; each column mean ± spread over trials, (paper), ×paper for RMSE"
+    )
+    print(f"{'object':<18} {'mode':<11} {'target':<9} {'RMSE':>26} {'max':>20} {'mean':>21} {'SD':>20}")
+    for o, modes_ in result["table"].items():
+        for m, cells in modes_.items():
+            for k, c in cells.items():
+                paper = result["paper_table_1"][o][m][k]
+                cols = [
+                    f"{c[col]['mean']:6.3f}±{c[col]['spread']:.3f} ({paper[col]:6.3f})"
+                    for col in ("max", "mean", "sd")
+                ]
+                rmse = f"{c['rmse']['mean']:.3f}±{c['rmse']['spread']:.3f} ({paper['rmse']:.3f}) {result['rmse_ratio_to_paper'][o][m][k]:.2f}×"
+                print(f"{o:<18} {m:<11} {k:<9} {rmse:>26} {' '.join(cols)}")
+    band = result["baselines_in_band"]
+    print(
+        f"baselines within {band['band'][0]}–{band['band'][1]}× the paper's RMSE: {band['in_band']}/{band['cells']} cells"
+    )
+    if "mpc_solve_ms" in result:
+        ms = result["mpc_solve_ms"]
+        print(
+            f"LIA + MPC lowest RMSE in {result['mpc_wins']}/{result['cells']} cells; "
+            f"MPC solve p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms"
+        )
+    print(f"plot: {result['plot']}")
     return 0

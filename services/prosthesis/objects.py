@@ -14,7 +14,7 @@ found: a 0.03 mm cylinder step is a larger force step on the silica column than 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -41,6 +41,23 @@ class SoftObject:
 
     def elastic_force(self, delta_mm: np.ndarray) -> np.ndarray:
         return np.interp(delta_mm, _GRID, self.table, left=0.0)
+
+    def scaled(self, stiffness: float) -> SoftObject:
+        """The same object, `stiffness` times as stiff (a trial's unknown object, ±30 %)."""
+        if stiffness == 1.0:
+            return self
+        curve = self.curve
+        return replace(self, curve=lambda d: stiffness * curve(d))
+
+
+def hunt_crossley(elastic_n: np.ndarray, rate_mm_s: np.ndarray, damping_s_per_mm: float) -> np.ndarray:
+    """Hunt & Crossley (1975): F = F_el(δ)·(1 + α·δ̇), never pulling.
+
+    The damping scales with the elastic force, so it vanishes at first touch (no force jump on
+    contact, unlike a Kelvin–Voigt damper) and makes a fast impact harder; α sets the restitution
+    (α ≈ 3(1 − e)/(2·v_impact)).
+    """
+    return np.maximum(elastic_n * (1.0 + damping_s_per_mm * rate_mm_s), 0.0)
 
 
 def _sponge(d: np.ndarray) -> np.ndarray:

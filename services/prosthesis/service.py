@@ -38,7 +38,7 @@ class ProsthesisService(Service[ProsthesisConfig]):
             raise UserError(f"prosthesis.mode {c.mode!r} is not one of {MODES}")
         self.obj = OBJECTS[c.object]
         self.limit_n = min(c.hand_limit_n, self.obj.limit_n)
-        self.hand = ProstheticHand(self.obj, seed=c.seed)
+        self.hand = ProstheticHand(self.obj, seed=c.seed, plant=c.plant)
         self.controller = HandController(c.mode, limit_n=self.limit_n)
         self._lock = threading.Lock()
         self._intent: HandIntent | None = None

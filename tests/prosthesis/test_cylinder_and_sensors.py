@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from services.prosthesis.config import FilmSensorConfig
 from services.prosthesis.cylinder import Cylinders, CylinderSpec
-from services.prosthesis.sensors import FULL_SCALE_N, THRESHOLD_N, read_pressures
+from services.prosthesis.sensors import FULL_SCALE_N, FilmSensors
 
 
 def test_cylinder_follows_the_first_order_law_below_its_speed_limit():
@@ -35,14 +36,17 @@ def test_cylinder_respects_speed_stroke_and_deadband():
 
 
 def test_pressure_sensor_range_threshold_and_low_sensitivity_near_contact():
-    rng = np.random.default_rng(0)
-    f = np.array([0.02, 0.1, 2.0, 50.0])
-    r = read_pressures(f, rng)
-    assert r[0] == 0.0  # below 5 g
-    assert r[1] < 0.5 * 0.1  # a light touch reads far too low
+    spec = FilmSensorConfig(
+        noise_n=0.0, noise_rel=0.0, hysteresis_n=0.0, hysteresis_rel=0.0, sensitivity_spread=0.0
+    )
+    sensors = FilmSensors((4,), spec, np.random.default_rng(0))
+    r = sensors.sense(np.array([0.2, 0.8, 2.0, 50.0]))
+    assert r[0] == 0.0  # below the film's threshold
+    assert 0.0 < r[1] < 0.8 * 0.8  # a light touch reads far too low
     assert abs(r[2] - 2.0) < 0.15
-    assert r[3] == pytest.approx(FULL_SCALE_N)
+    assert r[3] == pytest.approx(spec.full_scale_n, abs=sensors.step_n)
     faults = np.array(["zero", "ok", "saturated", "ok"], dtype=object)
-    r = read_pressures(f, rng, faults=faults)
+    sensors.update(0.0, np.array([1.0, 1.0, 1.0, 1.0]))
+    r = sensors.read(faults)
     assert r[0] == 0.0 and r[2] == FULL_SCALE_N
-    assert math.isclose(THRESHOLD_N, 0.005 * 9.81, abs_tol=1e-3) and math.isclose(FULL_SCALE_N, 2 * 9.8)
+    assert math.isclose(FULL_SCALE_N, 2 * 9.8)
