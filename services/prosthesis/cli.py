@@ -46,7 +46,9 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
 
     objects = args.objects.split(",") if args.objects else None
     modes = args.modes.split(",") if args.modes else None
-    plant = PlantConfig.ideal() if args.ideal_plant else None
+    plant = PlantConfig.ideal() if args.ideal_plant else PlantConfig()
+    if args.without:
+        plant = plant.without(*args.without.split(","))
     result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, trials=args.trials, objects=objects,
                                          modes=modes, plant=plant, progress=not args.no_progress)  # fmt: skip
     out = Path(args.out)

@@ -75,6 +75,16 @@ class PlantConfig(_Params):
     bounce: BounceConfig = BounceConfig()
     drive: CylinderDriveConfig = CylinderDriveConfig()
 
+    def without(self, *models: str) -> PlantConfig:
+        """This plant with the named models (sensor, contact, motion, bounce, drive) made ideal."""
+        ideal = PlantConfig.ideal()
+        unknown = set(models) - set(self.__struct_fields__)
+        if unknown:
+            raise ValueError(
+                f"unknown plant models {sorted(unknown)}; expected some of {self.__struct_fields__}"
+            )
+        return msgspec.structs.replace(self, **{m: getattr(ideal, m) for m in models})
+
     @classmethod
     def ideal(cls) -> PlantConfig:
         """No bench difficulty: exact, fast sensors, known stiffness, a still object, no play."""

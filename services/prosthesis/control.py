@@ -17,7 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.prosthesis.config import CylinderDriveConfig, FilmSensorConfig, PlantConfig
 from services.prosthesis.cylinder import CONTROL_DT_S, CylinderSpec
+from services.prosthesis.estimation import FilmForceEstimate, StiffnessRls
 from services.prosthesis.lia import LiaParams, LinearIterativeApproximator
 from services.prosthesis.mpc import CylinderMpc, MpcParams
 from services.prosthesis.sensors import FULL_SCALE_N
@@ -39,6 +41,20 @@ class FingerParams:
     admittance_m: float = 0.02  # N·s²/mm
     lia: LiaParams = field(default_factory=LiaParams)
     mpc: MpcParams = field(default_factory=MpcParams)
+    # LIA + MPC's predictor: the film's datasheet model (None: the paper's LIA on raw readings)
+    # and the online stiffness estimate's forgetting factor per sensor sample
+    sensor: FilmSensorConfig | None = None
+    stiffness_forget: float = 0.9
+    # and the cylinder's identified breakaway (a slow command ramp on the bench finds it): a
+    # correction smaller than it gets one period's kick past it, so the servo breaks away and
+    # runs on to the correction instead of winding up and slipping past it (stick–slip)
+    drive: CylinderDriveConfig | None = None
+
+    @classmethod
+    def for_plant(cls, plant: PlantConfig) -> FingerParams:
+        """LIA + MPC's models of its own hand: the film's datasheet and the cylinder's identified
+        breakaway; never a trial's draws (stiffness, offsets, sensor gains, noise)."""
+        return cls(sensor=plant.sensor, drive=plant.drive)
 
 
 def clamp_target(force_n: float, limit_n: float) -> tuple[float | None, str]:
@@ -62,6 +78,8 @@ class FingerController:
         self.max_step = cylinder.speed_mm_s * CONTROL_DT_S
         self.lia = LinearIterativeApproximator(self.p.lia)
         self.mpc = CylinderMpc(self.a, cylinder.stroke_mm, self.max_step, self.p.mpc)
+        self.estimate = FilmForceEstimate(self.p.sensor) if self.p.sensor is not None else None
+        self.stiffness = StiffnessRls(self.p.stiffness_forget)
         self.mode = mode
         self.phase = "open"
         self.u = 0.0
@@ -100,21 +118,51 @@ class FingerController:
                 self.phase = "track"
                 self.x_contact = self._x_prev
                 self.lia.reset(self.x_contact)
+                self.stiffness.reset(self.x_contact)
+                if self.estimate is not None:
+                    self.estimate.reset()
                 self.u = self.x_d = x_mm
                 self._integral = self._velocity = self._error = 0.0
-            self.u = self._track(target_n, force, x_mm)
+            self.u = self._track(target_n, force, x_mm, pressures_n)
         self._x_prev = x_mm
         return self.u
 
-    def _track(self, target: float, force: float, x: float) -> float:
+    def _track(self, target: float, force: float, x: float, pressures: np.ndarray) -> float:
         self.lia.observe(force, x)
         target = min(target, LIMIT_MARGIN * self.limit_n)
-        u = self._law(target, force, x)
+        if self.mode == "mpc" and self.estimate is not None:
+            u = self._predictive(target, x, pressures)
+        else:
+            u = self._law(target, force, x)
         if force > self.limit_n:  # pressing past what the object takes: back off, forget the push
             self._integral = self._velocity = self._error = 0.0
             u = self.x_d = max(min(u, x - self.max_step), 0.0)
         elif force > NO_CLOSER * self.limit_n:  # close to the limit: never close further
             u = min(u, x)
+        return u
+
+    def _predictive(self, target: float, x: float, pressures: np.ndarray) -> float:
+        """LIA + MPC with the sensor model and the online stiffness: the position for the target
+        is the line through the newest aligned (x, F) pair with the estimated local slope."""
+        est = self.estimate
+        if est.update(pressures, x):
+            self.stiffness.observe(est.x_mm, est.force_n)
+        step = self.p.lia.max_step_mm
+        x_d = est.x_mm + (target - est.force_n) / self.stiffness.k
+        self.x_d = min(max(x_d, x - step), x + step)
+        u = self.mpc.solve(x, self.x_d, self.u)
+        return self._kick(u, x, est.force_n)
+
+    def _kick(self, u: float, x: float, force: float) -> float:
+        """Break the lead screw's stiction for a small correction (see FingerParams.drive)."""
+        d = self.p.drive
+        at_rest = x == self._x_prev
+        if d is None or not at_rest:
+            return u
+        breakaway = d.stiction_mm + d.stiction_mm_per_n * max(force, 0.0)
+        wanted = u - x
+        if self.cyl.deadband_mm < abs(wanted) <= breakaway:
+            return x + math.copysign(breakaway + self.cyl.deadband_mm, wanted)
         return u
 
     def _law(self, target: float, force: float, x: float) -> float:

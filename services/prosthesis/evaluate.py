@@ -73,6 +73,7 @@ class Trial:
 def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed: int = 0,
               params: FingerParams | None = None, plant: PlantConfig | None = None) -> Trial:  # fmt: skip
     hand = ProstheticHand(obj, seed=seed, plant=plant)
+    params = params or FingerParams.for_plant(hand.plant)
     ctl = HandController(mode, limit_n=obj.limit_n, params=params)
     n = round(seconds / 0.01)
     t = np.arange(n) * 0.01

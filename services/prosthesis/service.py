@@ -19,7 +19,7 @@ from common.errors import UserError
 from common.messages import HandIntent, Header, ProsthesisState
 from common.service import Service
 from services.prosthesis.config import ProsthesisConfig
-from services.prosthesis.control import MODES, clamp_target
+from services.prosthesis.control import MODES, FingerParams, clamp_target
 from services.prosthesis.hand_control import GRASP_FINGERS, HandController
 from services.prosthesis.mechanism import FINGERS, joint_angles, phalanx_segments
 from services.prosthesis.objects import OBJECTS
@@ -39,7 +39,7 @@ class ProsthesisService(Service[ProsthesisConfig]):
         self.obj = OBJECTS[c.object]
         self.limit_n = min(c.hand_limit_n, self.obj.limit_n)
         self.hand = ProstheticHand(self.obj, seed=c.seed, plant=c.plant)
-        self.controller = HandController(c.mode, limit_n=self.limit_n)
+        self.controller = HandController(c.mode, limit_n=self.limit_n, params=FingerParams.for_plant(c.plant))
         self._lock = threading.Lock()
         self._intent: HandIntent | None = None
         self._intent_new = False
