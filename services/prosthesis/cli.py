@@ -21,6 +21,9 @@ def register(cli: CommandLine) -> None:
     p.add_argument(
         "--ideal-plant", action="store_true", help="without the bench's difficulties (the old plant)"
     )
+    p.add_argument(
+        "--without", help="plant models made ideal, comma-separated: sensor,contact,motion,bounce,drive"
+    )
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
