@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from common.cli import CommandLine
+from services.prosthesis.config import PREDICTORS
 
 
 def register(cli: CommandLine) -> None:
@@ -24,6 +25,8 @@ def register(cli: CommandLine) -> None:
     p.add_argument(
         "--without", help="plant models made ideal, comma-separated: sensor,contact,motion,bounce,drive"
     )
+    p.add_argument("--mpc-predictor", default="full", choices=PREDICTORS,
+                   help="LIA + MPC's models: full; sensor (no stiction kick); paper (raw readings)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
@@ -53,7 +56,8 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
     if args.without:
         plant = plant.without(*args.without.split(","))
     result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, trials=args.trials, objects=objects,
-                                         modes=modes, plant=plant, progress=not args.no_progress)  # fmt: skip
+                                         modes=modes, plant=plant, predictor=args.mpc_predictor,
+                                         progress=not args.no_progress)  # fmt: skip
     out = Path(args.out)
     result["plot"] = plot_trials(traces, str(out.with_suffix(".png")))
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,8 @@ import msgspec
 
 from common.service import ServiceConfig
 
+PREDICTORS = ("full", "sensor", "paper")  # LIA + MPC's models of its hand (FingerParams.for_plant)
+
 
 class _Params(msgspec.Struct, kw_only=True, frozen=True, forbid_unknown_fields=True):
     pass

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.prosthesis.config import CylinderDriveConfig, FilmSensorConfig, PlantConfig
+from services.prosthesis.config import PREDICTORS, CylinderDriveConfig, FilmSensorConfig, PlantConfig
 from services.prosthesis.cylinder import CONTROL_DT_S, CylinderSpec
 from services.prosthesis.estimation import FilmForceEstimate, StiffnessRls
 from services.prosthesis.lia import LiaParams, LinearIterativeApproximator
@@ -51,10 +51,17 @@ class FingerParams:
     drive: CylinderDriveConfig | None = None
 
     @classmethod
-    def for_plant(cls, plant: PlantConfig) -> FingerParams:
+    def for_plant(cls, plant: PlantConfig, predictor: str = "full") -> FingerParams:
         """LIA + MPC's models of its own hand: the film's datasheet and the cylinder's identified
-        breakaway; never a trial's draws (stiffness, offsets, sensor gains, noise)."""
-        return cls(sensor=plant.sensor, drive=plant.drive)
+        breakaway; never a trial's draws (stiffness, offsets, sensor gains, noise).
+
+        predictor: "full"; "sensor" (no stiction kick); "paper" (the paper's LIA on raw readings).
+        """
+        if predictor not in PREDICTORS:
+            raise ValueError(f"unknown predictor {predictor!r}; expected one of {PREDICTORS}")
+        if predictor == "paper":
+            return cls()
+        return cls(sensor=plant.sensor, drive=plant.drive if predictor == "full" else None)
 
 
 def clamp_target(force_n: float, limit_n: float) -> tuple[float | None, str]:

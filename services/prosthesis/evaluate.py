@@ -71,9 +71,10 @@ class Trial:
 
 
 def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed: int = 0,
-              params: FingerParams | None = None, plant: PlantConfig | None = None) -> Trial:  # fmt: skip
+              params: FingerParams | None = None, plant: PlantConfig | None = None,
+              predictor: str = "full") -> Trial:  # fmt: skip
     hand = ProstheticHand(obj, seed=seed, plant=plant)
-    params = params or FingerParams.for_plant(hand.plant)
+    params = params or FingerParams.for_plant(hand.plant, predictor)
     ctl = HandController(mode, limit_n=obj.limit_n, params=params)
     n = round(seconds / 0.01)
     t = np.arange(n) * 0.01
@@ -108,7 +109,8 @@ def _cell(per_trial: list[dict[str, float]]) -> dict:
 
 def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int = 0, trials: int = 5,
                         objects: list[str] | None = None, modes: list[str] | None = None,
-                        plant: PlantConfig | None = None, progress: bool = True) -> tuple[dict, dict]:  # fmt: skip
+                        plant: PlantConfig | None = None, predictor: str = "full",
+                        progress: bool = True) -> tuple[dict, dict]:  # fmt: skip
     """Every object × mode × target over `trials` seeded benches (seeds seed, seed + 1, …): each
     seed draws its own stiffness, contact offsets, sensor gains and noise."""
     from tqdm import tqdm
@@ -120,7 +122,7 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
     traces: dict = {}
     solve: list[float] = []
     for o, m, k, s in tqdm(jobs, desc="prosthesis trials", disable=not progress):
-        trial = run_trial(OBJECTS[o], m, k, seconds, s, plant=plant)
+        trial = run_trial(OBJECTS[o], m, k, seconds, s, plant=plant, predictor=predictor)
         per_trial.setdefault((o, m, k), []).append(errors(trial, settle_s))
         if s == seed:
             traces[(o, m, k)] = trial
@@ -136,7 +138,7 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
     lo, hi = CALIBRATION_BAND
     in_band = [lo <= ratios[o][m][k] <= hi for o in names for m in modes if m in BASELINES for k in TARGETS]
     result = {
-        "seed": seed, "trials": trials, "seconds": seconds, "settle_s": settle_s,
+        "seed": seed, "trials": trials, "seconds": seconds, "settle_s": settle_s, "mpc_predictor": predictor,
         "plant": msgspec.to_builtins(plant or PlantConfig()),
         "table": table, "paper_table_1": paper, "rmse_ratio_to_paper": ratios,
         "baselines_in_band": {"band": list(CALIBRATION_BAND), "cells": len(in_band), "in_band": sum(in_band)},
