@@ -42,8 +42,13 @@ def report(summary: dict) -> dict:
 
 
 def summary_lines(summary: dict) -> list[str]:
-    return [f"  prosthesis ({mode}): finger force RMSE {f['rmse_n']:.2f} N over {f['samples']} finger-samples in contact"
-            for mode, f in summary.get("prosthesis", {}).get("force_tracking", {}).items()]  # fmt: skip
+    p = summary.get("prosthesis", {})
+    lines = [f"  prosthesis ({mode}): finger force RMSE {f['rmse_n']:.2f} N over {f['samples']} finger-samples in contact"
+             for mode, f in p.get("force_tracking", {}).items()]  # fmt: skip
+    if op := p.get("operator_tracking"):
+        lines.append(f"  prosthesis: grasp force vs the operator's true force RMSE {op['rmse_n']:.2f} N "
+                     f"(mean operator force {op['mean_operator_n']:.1f} N, {op['samples']} states)")  # fmt: skip
+    return lines
 
 
 def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
