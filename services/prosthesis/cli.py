@@ -89,10 +89,8 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
         f"baselines within {band['band'][0]}–{band['band'][1]}× the paper's RMSE: {band['in_band']}/{band['cells']} cells"
     )
     if "mpc_solve_ms" in result:
-        ms = result["mpc_solve_ms"]
-        print(
-            f"LIA + MPC lowest RMSE in {result['mpc_wins']}/{result['cells']} cells; "
-            f"MPC solve p50 {ms['p50']:.3f} ms, p99 {ms['p99']:.3f} ms"
-        )
+        ms, cpu = result["mpc_solve_ms"], result["mpc_solve_cpu_ms"]
+        print(f"LIA + MPC lowest RMSE in {result['mpc_wins']}/{result['cells']} cells; MPC solve p50 {ms['p50']:.3f} ms, "
+              f"p99 {ms['p99']:.3f} ms (CPU time p50 {cpu['p50']:.3f}, p99 {cpu['p99']:.3f} ms)")  # fmt: skip
     print(f"plot: {result['plot']}")
     return 0

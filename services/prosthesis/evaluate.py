@@ -67,7 +67,8 @@ class Trial:
     measured: np.ndarray  # (steps, fingers)
     x: np.ndarray  # (steps, fingers)
     u: np.ndarray  # (steps, fingers)
-    solve_s: list[float]
+    solve_s: list[float]  # wall time of each MPC solve
+    solve_cpu_s: list[float]  # and its CPU time
 
 
 def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed: int = 0,
@@ -86,7 +87,7 @@ def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed
         readings = hand.step(u)
         force[k], measured[k] = hand.truth_force_n(), readings.pressure_n.sum(axis=1)
         xs[k], us[k] = readings.x_mm, u
-    return Trial(t, target, force, measured, xs, us, ctl.solve_times_s())
+    return Trial(t, target, force, measured, xs, us, ctl.solve_times_s(), ctl.solve_times_s(cpu=True))
 
 
 def errors(trial: Trial, settle_s: float) -> dict[str, float]:
@@ -121,6 +122,7 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
     per_trial: dict = {}
     traces: dict = {}
     solve: list[float] = []
+    solve_cpu: list[float] = []
     for o, m, k, s in tqdm(jobs, desc="prosthesis trials", disable=not progress):
         trial = run_trial(OBJECTS[o], m, k, seconds, s, plant=plant, predictor=predictor)
         per_trial.setdefault((o, m, k), []).append(errors(trial, settle_s))
@@ -128,6 +130,7 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
             traces[(o, m, k)] = trial
         if m == "mpc":
             solve += trial.solve_s
+            solve_cpu += trial.solve_cpu_s
     table = {o: {m: {k: _cell(per_trial[(o, m, k)]) for k in TARGETS} for m in modes} for o in names}
     best = {o: {k: min(modes, key=lambda m, o=o, k=k: table[o][m][k]["rmse"]["mean"]) for k in TARGETS}
             for o in names}  # fmt: skip
@@ -146,10 +149,11 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
         "mpc_wins": sum(b == "mpc" for v in best.values() for b in v.values()) if "mpc" in modes else 0,
         "cells": len(names) * len(TARGETS),
     }  # fmt: skip
-    if solve:
-        times = np.array(solve) * 1e3
-        result["mpc_solve_ms"] = {"p50": float(np.percentile(times, 50)), "p99": float(np.percentile(times, 99)),
-                                  "max": float(times.max()), "n": len(times)}  # fmt: skip
+    for name, samples in (("mpc_solve_ms", solve), ("mpc_solve_cpu_ms", solve_cpu)):
+        if samples:
+            times = np.array(samples) * 1e3
+            result[name] = {"p50": float(np.percentile(times, 50)), "p99": float(np.percentile(times, 99)),
+                            "max": float(times.max()), "n": len(times)}  # fmt: skip
     return result, traces
 
 

@@ -41,5 +41,6 @@ class HandController:
     def phases(self) -> list[str]:
         return [f.phase for f in self.fingers]
 
-    def solve_times_s(self) -> list[float]:
-        return [t for f in self.fingers for t in f.mpc.solve_times_s]
+    def solve_times_s(self, cpu: bool = False) -> list[float]:
+        """Every MPC solve's wall time (or CPU time), all fingers."""
+        return [t for f in self.fingers for t in (f.mpc.cpu_times_s if cpu else f.mpc.solve_times_s)]

@@ -75,6 +75,8 @@ class CylinderMpc:
         self.solve_times_s: collections.deque[float] = collections.deque(
             maxlen=200_000
         )  # bounded: a service runs for days
+        # and the solve's CPU time: on a shared machine the wall time includes every preemption
+        self.cpu_times_s: collections.deque[float] = collections.deque(maxlen=200_000)
         self.last_solve_s = 0.0
         self.failures = 0
 
@@ -92,13 +94,14 @@ class CylinderMpc:
 
     def solve(self, x0: float, x_d: float, u_prev: float) -> float:
         """The first input of the optimal sequence (mm)."""
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         x_d = min(max(x_d, 0.0), self.stroke)
         q, lo, hi = self._vectors(x0, x_d, u_prev)
         self._core.update_data_vec(q=q, l=lo, u=hi)
         self._core.solve()  # a failed solve falls back below
         self.last_solve_s = time.perf_counter() - start
         self.solve_times_s.append(self.last_solve_s)
+        self.cpu_times_s.append(time.thread_time() - cpu_start)
         if self._core.info.status_val not in (1, 2):  # solved, solved inaccurate
             self.failures += 1
             u = x0 + np.clip(x_d - x0, -self.max_step, self.max_step) / (1 - self.a)
