@@ -90,7 +90,12 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
     )
     if "mpc_solve_ms" in result:
         ms, cpu = result["mpc_solve_ms"], result["mpc_solve_cpu_ms"]
-        print(f"LIA + MPC lowest RMSE in {result['mpc_wins']}/{result['cells']} cells; MPC solve p50 {ms['p50']:.3f} ms, "
+        wins = (
+            f"LIA + MPC lowest RMSE in {result['mpc_wins']}/{result['cells']} cells; "
+            if modes is None or len(modes) > 1
+            else ""
+        )
+        print(f"{wins}MPC solve p50 {ms['p50']:.3f} ms, "
               f"p99 {ms['p99']:.3f} ms (CPU time p50 {cpu['p50']:.3f}, p99 {cpu['p99']:.3f} ms)")  # fmt: skip
     print(f"plot: {result['plot']}")
     return 0

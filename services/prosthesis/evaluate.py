@@ -146,7 +146,8 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
         "table": table, "paper_table_1": paper, "rmse_ratio_to_paper": ratios,
         "baselines_in_band": {"band": list(CALIBRATION_BAND), "cells": len(in_band), "in_band": sum(in_band)},
         "best_mode": best,
-        "mpc_wins": sum(b == "mpc" for v in best.values() for b in v.values()) if "mpc" in modes else 0,
+        # against at least one baseline, or it would win alone
+        "mpc_wins": sum(b == "mpc" for v in best.values() for b in v.values()) if "mpc" in modes and len(modes) > 1 else 0,
         "cells": len(names) * len(TARGETS),
     }  # fmt: skip
     for name, samples in (("mpc_solve_ms", solve), ("mpc_solve_cpu_ms", solve_cpu)):
