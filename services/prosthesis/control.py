@@ -27,6 +27,8 @@ from services.prosthesis.sensors import FULL_SCALE_N
 MODES = ("mpc", "admittance", "pid")
 LIMIT_MARGIN = 0.85  # the force laws aim no higher than this share of the object's limit
 NO_CLOSER = 0.92  # above this share of the limit a finger may hold or open, never close
+RIPPLE_SIGMAS = 2.5  # LIA + MPC at a clamped target keeps this many SDs of its force ripple below the cap
+RIPPLE_GAIN = 0.05  # per sensor sample: the ripple's variance is averaged over ~20 samples (0.8 s)
 
 
 @dataclass
@@ -97,6 +99,7 @@ class FingerController:
         self._velocity = 0.0
         self._error = 0.0
         self._saturated = self._zero = 0
+        self._ripple_var = 0.0  # of the estimated force about its target (N²)
         self.fault = ""
 
     def set_mode(self, mode: str) -> None:
@@ -136,7 +139,12 @@ class FingerController:
 
     def _track(self, target: float, force: float, x: float, pressures: np.ndarray) -> float:
         self.lia.observe(force, x)
-        target = min(target, LIMIT_MARGIN * self.limit_n)
+        cap = LIMIT_MARGIN * self.limit_n
+        if self.mode == "mpc" and self.estimate is not None and target > cap:
+            # asked for more than the object takes: stay the force's own ripple below the cap, or
+            # the object's shifting (faster than a 25 Hz film sees) carries the peaks past the limit
+            cap = max(cap - RIPPLE_SIGMAS * math.sqrt(self._ripple_var), 0.5 * cap)
+        target = min(target, cap)
         if self.mode == "mpc" and self.estimate is not None:
             u = self._predictive(target, x, pressures)
         else:
@@ -154,6 +162,7 @@ class FingerController:
         est = self.estimate
         if est.update(pressures, x):
             self.stiffness.observe(est.x_mm, est.force_n)
+            self._ripple_var += RIPPLE_GAIN * ((est.force_n - target) ** 2 - self._ripple_var)
         step = self.p.lia.max_step_mm
         x_d = est.x_mm + (target - est.force_n) / self.stiffness.k
         self.x_d = min(max(x_d, x - step), x + step)

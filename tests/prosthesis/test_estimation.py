@@ -11,7 +11,9 @@ from services.prosthesis.control import FingerController, FingerParams
 from services.prosthesis.cylinder import CylinderSpec
 from services.prosthesis.estimation import FilmForceEstimate, StiffnessRls
 from services.prosthesis.evaluate import errors, run_trial
+from services.prosthesis.hand_control import HandController
 from services.prosthesis.objects import OBJECTS
+from services.prosthesis.plant import ProstheticHand
 from services.prosthesis.sensors import FilmSensors
 
 
@@ -56,3 +58,18 @@ def test_lia_mpc_beats_both_baselines_on_the_bench_plant():
     rmse = {m: errors(run_trial(OBJECTS["silica_gel_column"], m, "varying", seconds=7.0, seed=1), 2.5)["rmse"]
             for m in ("mpc", "admittance", "pid")}  # fmt: skip
     assert rmse["mpc"] < min(rmse["admittance"], rmse["pid"]), rmse
+
+
+def test_asked_for_more_than_the_object_takes_lia_mpc_keeps_its_ripple_below_the_limit():
+    obj, limit = OBJECTS["sponge"], 8.0
+    for seed in range(3):
+        hand = ProstheticHand(obj, seed=seed)
+        ctl = HandController("mpc", limit_n=limit, params=FingerParams.for_plant(hand.plant))
+        r, targets, peak = hand.read(), np.zeros(5), 0.0
+        for k in range(500):  # 2 N per finger, then 20 N asked for (rate-limited as the service does)
+            wanted = 2.0 if k < 350 else 20.0
+            targets = np.minimum(wanted, targets + 0.1) if wanted > targets[0] else np.full(5, wanted)
+            r = hand.step(ctl.step(np.minimum(targets, limit), r.x_mm, r.pressure_n))
+            if k >= 350:
+                peak = max(peak, float(hand.truth_force_n().max()))
+        assert peak < 1.1 * limit, (seed, peak)
