@@ -144,7 +144,7 @@ class RobotSim:
             home_pos, home_quat = self.home[name]
             speed = float(np.linalg.norm(d.qvel[vadr : vadr + 3]))
             if needs_reset(rules, d.xpos[body], d.xquat[body], home_pos, home_quat, speed,
-                           float(np.linalg.norm(palm - d.xpos[body])), self._touched_by_robot(name)):  # fmt: skip
+                           float(np.linalg.norm(palm - d.xpos[body])), self._touches(name, self._robot_geoms)):  # fmt: skip
                 d.qpos[qadr : qadr + 3], d.qpos[qadr + 3 : qadr + 7] = home_pos, home_quat
                 d.qvel[vadr : vadr + 6] = 0.0
                 reset.append(name)
@@ -152,14 +152,13 @@ class RobotSim:
             mujoco.mj_forward(self.model, d)
         return reset
 
-    def _touched_by_robot(self, name: str) -> bool:
+    def _touches(self, name: str, geoms: set[int]) -> bool:
+        """The object is in contact with one of these geoms now."""
         d = self.data
         gid = next(g for g, n in self.object_geom.items() if n == name)
         for i in range(d.ncon):
             c = d.contact[i]
-            if (c.geom1 == gid and c.geom2 in self._robot_geoms) or (
-                c.geom2 == gid and c.geom1 in self._robot_geoms
-            ):
+            if (c.geom1 == gid and c.geom2 in geoms) or (c.geom2 == gid and c.geom1 in geoms):
                 return True
         return False
 
@@ -240,15 +239,7 @@ class RobotSim:
 
     def _supported(self, name: str) -> bool:
         """The object touches its pedestal, the table or the floor."""
-        d = self.data
-        gid = next(g for g, n in self.object_geom.items() if n == name)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if (c.geom1 == gid and c.geom2 in self._supports) or (
-                c.geom2 == gid and c.geom1 in self._supports
-            ):
-                return True
-        return False
+        return self._touches(name, self._supports)
 
     def fingertip_forces(self) -> dict[str, float]:
         """Each finger's measured contact force, newtons: the normal force on its touch sensors
