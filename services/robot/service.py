@@ -112,9 +112,8 @@ class RobotService(Service[RobotConfig]):
             # hold where the arm is now; re-taking the position every tick would leave only the
             # damping, and the arm would sink under the unmodelled weight of what it holds
             sim.reference.hold(sim.q, sim.time)
-        # the commanded position never moves faster than the joint limits (smooth recovery); the
-        # servos hold it over the wake-up's steps, so it stands for the middle of them
-        q_ref, qd_ref = sim.reference.at(sim.time + 0.5 * (nstep - 1) * sim.dt)
+        # the commanded position never moves faster than the joint limits (smooth recovery)
+        q_ref, qd_ref = sim.reference_for(nstep)
         self.q_cmd = self.q_cmd + clip(q_ref - self.q_cmd, -self._max_step * nstep, self._max_step * nstep)
         self._hand(intent, new_intent, now, nstep)
         sim.advance(self.q_cmd, qd_ref, self.gesture, self.force_cmd, self.arm_mode == "hold", nstep)

@@ -93,8 +93,6 @@ class RobotSim:
         self.time = 0.0
         self._jac = np.zeros((3, m.nv))
         self._tip_jac = np.zeros((len(FINGERS), 3, 4))
-        self.last_tau = np.zeros(7)
-        self.last_clamped = np.zeros(7, bool)
         self.physics_ns = 0
         self.crush_guard = CrushGuard(len(FINGERS))
         self.force_loop = GraspForceLoop()
@@ -162,14 +160,28 @@ class RobotSim:
                 return True
         return False
 
+    @property
+    def last_tau(self) -> np.ndarray:
+        """The arm's joint torques of the last step (servo + gravity, after the motor limits)."""
+        return self._arm_force.copy()
+
+    @property
+    def last_clamped(self) -> np.ndarray:
+        """Per arm joint: its torque sat at the motor limit in the last step."""
+        return np.abs(self._arm_force) >= TORQUE_LIM - 1e-9
+
+    def reference_for(self, nstep: int) -> tuple[np.ndarray, np.ndarray]:
+        """The reference for a wake-up of `nstep` steps: the servos hold one setpoint over them,
+        so it stands for their middle."""
+        return self.reference.at(self.time + 0.5 * (nstep - 1) * self.dt)
+
     def set_state(self, arm_q, finger_q, objects: dict[str, tuple[list[float], list[float]]]) -> None:
         """Pose the model from a recorded state (for rendering): joints and object poses."""
         d = self.data
         d.qpos[self.arm_q] = arm_q
         d.qpos[self.hand_q] = finger_q
         for name, (pos, quat) in objects.items():
-            jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"{name}_free")
-            adr = self.model.jnt_qposadr[jid]
+            adr = self._free_adr[name][0]
             d.qpos[adr : adr + 3] = pos
             if quat:
                 d.qpos[adr + 3 : adr + 7] = quat
@@ -177,7 +189,7 @@ class RobotSim:
 
     def step(self, gesture: str, force_n: float, hold: bool = False, nstep: int = 1) -> None:
         """`nstep` 1 ms steps towards the reference (its point at the middle of the steps)."""
-        q_ref, qd_ref = self.reference.at(self.time + 0.5 * (nstep - 1) * self.dt)
+        q_ref, qd_ref = self.reference_for(nstep)
         self.advance(q_ref, qd_ref, gesture, force_n, hold, nstep)
 
     def advance(self, q_cmd: np.ndarray, qd_ref: np.ndarray, gesture: str, force_n: float,
@@ -214,8 +226,6 @@ class RobotSim:
         t0 = time.perf_counter_ns()
         mujoco.mj_step(self.model, d, nstep)
         self.physics_ns = time.perf_counter_ns() - t0  # MuJoCo's share (bench robot)
-        self.last_tau = self._arm_force.copy()
-        self.last_clamped = np.abs(self.last_tau) >= TORQUE_LIM - 1e-9
         self.time += dt
         before, self._steps = self._steps, self._steps + nstep
         if self._steps // GUARD_EVERY_STEPS != before // GUARD_EVERY_STEPS:  # every 10 ms
