@@ -38,7 +38,8 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     # core the other services are kept off, or a realtime loop starves them
     cpus: list[int] = []
     # the process's nice value: below 0 (root or CAP_SYS_NICE) the scheduler wakes its loop
-    # sooner when the machine is busy, without the starvation risk of a realtime priority
+    # sooner when the machine is busy; on full cores it then takes their time from the others
+    # (the robot at -10: sEMG -> finger p99 0.5 s, docs/results.md)
     nice: int = 0
 
 
