@@ -142,15 +142,13 @@ def around_faults(recording: str, windows: list[tuple[int, int]]) -> dict[str, f
     import numpy as np
 
     from common.arm_model import VELOCITY_LIMIT_RAD_S
-    from common.mcap_io import McapReader
+    from common.mcap_io import McapReader, of_streams
     from common.world.scenario import LIFT_MIN_M
 
     reader = McapReader(recording)
     limit = np.array(VELOCITY_LIMIT_RAD_S)
     worst, held, states, z0 = 0.0, 0, 0, None
-    for m in reader.messages():
-        if not m.key.endswith("/" + streams.ROBOT_STATE.name):
-            continue
+    for m in reader.messages(only=of_streams(streams.ROBOT_STATE.name)):
         t = m.log_time_ns - reader.report.wall_minus_monotonic_ns
         inside = any(a <= t <= b for a, b in windows)
         if not inside and z0 is not None:

@@ -16,7 +16,7 @@ from typing import Any
 import msgspec
 
 from common import keys, streams
-from common.mcap_io import McapReader
+from common.mcap_io import McapReader, of_streams
 from common.messages import Header
 from common.stats import summary
 
@@ -46,7 +46,7 @@ class OffsetTimeline:
     def __init__(self, path: str | Path) -> None:
         reader = McapReader(path)
         self.points: dict[str, list[tuple[int, int, int]]] = defaultdict(list)  # (t, offset, ± bound)
-        for m in reader.messages():
+        for m in reader.messages(only=of_streams(streams.CLOCK_OFFSETS.name)):
             if m.key.endswith("/" + streams.CLOCK_OFFSETS.name):
                 msg = m.decode()
                 t = m.log_time_ns - reader.report.wall_minus_monotonic_ns
@@ -92,10 +92,8 @@ def analyse(path: str | Path) -> dict[str, Any]:
     transport: dict[tuple[str, tuple[str, ...], int], list[float]] = defaultdict(list)
     processing: dict[tuple[str, tuple[str, ...], int], list[float]] = defaultdict(list)
     applied: dict[str, list[float]] = defaultdict(list)
-    for m in reader.messages():
+    for m in reader.messages(only=lambda key: not key.split("/", 2)[-1].startswith(SKIP_PREFIXES)):
         _, stream = keys.stream_of(m.key)
-        if stream.startswith(SKIP_PREFIXES):
-            continue
         msg = _decoder.decode(m.data)
         h = msg.header
         if not h.hops:

@@ -9,18 +9,16 @@ the monotonic offset is kept in the `myolink` metadata record so latency tools c
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import msgspec
-from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from common.clock import now_ns, wall_minus_monotonic_ns
 from common.errors import UserError
+from common.mcap_scan import ScannedChannel, ScannedMessage, ScannedMetadata, ScannedSchema, scan
 from common.messages import json_schema
 from common.streams import TYPES_BY_NAME
 
@@ -178,6 +176,12 @@ class McapReport:
         return sum(c.lost for c in self.channels.values())
 
 
+def of_streams(*names: str) -> Callable[[str], bool]:
+    """For `McapReader.messages(only=...)`: the keys (`myolink/<rig>/<stream>`) of these streams."""
+    wanted = frozenset(names)
+    return lambda key: key.split("/", 2)[-1] in wanted
+
+
 class McapReader:
     """Reads a myolink MCAP front to back, validating CRCs, tolerating a truncated tail."""
 
@@ -187,44 +191,43 @@ class McapReader:
             raise UserError(f"{self.path}: no such recording")
         self.report = McapReport(path=str(self.path))
 
-    def messages(self, *, derived: bool = False) -> Iterator[RecordedMessage]:
-        """Every message in order; the viewer channels (common/viewer.py) only with `derived`."""
-        channels: dict[int, Channel] = {}
-        schemas: dict[int, Schema] = {}
+    def messages(
+        self, *, derived: bool = False, only: Callable[[str], bool] | None = None
+    ) -> Iterator[RecordedMessage]:
+        """Every message in order; the viewer channels (common/viewer.py) only with `derived`;
+        with `only`, the messages of the topics (keys) it accepts, the others skipped unread (and
+        not counted in `report`), which makes a pass that wants a few streams several times cheaper."""
+        schemas: dict[int, ScannedSchema] = {}
         rep = self.report
+
+        def wanted(channel: ScannedChannel) -> bool:
+            return (derived or not channel.metadata.get("derived")) and (only is None or only(channel.topic))
+
         with open(self.path, "rb") as f:
-            reader = StreamReader(f, validate_crcs=True)
             try:
-                for record in reader.records:
-                    if isinstance(record, Schema):
-                        schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        channels[record.id] = record
-                    elif isinstance(record, Metadata) and record.name == METADATA_NAME:
-                        rep.metadata = dict(record.metadata)
-                        rep.wall_minus_monotonic_ns = int(record.metadata.get("wall_minus_monotonic_ns", 0))
-                    elif isinstance(record, Message):
-                        ch = channels.get(record.channel_id)
-                        if ch is None:
-                            raise McapError(f"message on unknown channel {record.channel_id}")
+                for record in scan(f, wanted):
+                    if type(record) is ScannedMessage:
+                        ch = record.channel
                         schema = schemas.get(ch.schema_id)
-                        type_name = ch.metadata.get("type") or (schema.name if schema else "")
                         self._count(ch.topic, record)
-                        if ch.metadata.get("derived") and not derived:
-                            continue
                         yield RecordedMessage(
                             ch.topic,
-                            type_name,
+                            ch.metadata.get("type") or (schema.name if schema else ""),
                             record.data,
                             record.log_time,
                             record.publish_time,
                             record.sequence,
                         )
+                    elif type(record) is ScannedSchema:
+                        schemas[record.id] = record
+                    elif type(record) is ScannedMetadata and record.name == METADATA_NAME:
+                        rep.metadata = dict(record.metadata)
+                        rep.wall_minus_monotonic_ns = int(record.metadata.get("wall_minus_monotonic_ns", 0))
                 rep.complete = True
-            except (McapError, EOFError, ValueError, OSError) as e:
+            except (EOFError, ValueError, OSError) as e:
                 rep.error = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
 
-    def _count(self, topic: str, record: Message) -> None:
+    def _count(self, topic: str, record: ScannedMessage) -> None:
         rep = self.report
         rep.messages += 1
         if rep.first_log_time_ns is None:
@@ -236,6 +239,6 @@ class McapReader:
 def verify(path: str | Path) -> McapReport:
     """Read every record (CRCs checked) and count messages and sequence holes per channel."""
     reader = McapReader(path)
-    for _ in reader.messages():
+    for _ in reader.messages(derived=True):
         pass
     return reader.report

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from common import keys, streams
-from common.mcap_io import McapReader
+from common.mcap_io import McapReader, of_streams
 from common.messages import HandTruth, ProsthesisState
 
 
@@ -33,7 +33,9 @@ def prosthesis_report(recording: str | Path) -> dict:
     chain: list[tuple[int, float]] = []  # the same over every state with a fresh intent
     asked: list[tuple[int, float]] = []  # (source stamp, the targets' sum) on the same states
     engaged = False
-    for m in McapReader(recording).messages():
+    for m in McapReader(recording).messages(
+        only=of_streams(streams.TRUTH_HAND.name, streams.PROSTHESIS_STATE.name)
+    ):
         stream = keys.stream_of(m.key)[1]
         if stream == streams.TRUTH_HAND.name:
             h: HandTruth = m.decode()

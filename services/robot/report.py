@@ -20,7 +20,7 @@ import numpy as np
 from common import keys, streams
 from common.arm_model import VELOCITY_LIMIT_RAD_S
 from common.latency import analyse
-from common.mcap_io import McapReader
+from common.mcap_io import McapReader, of_streams
 from common.messages import ArmTruth, HandIntent, HandTruth, RobotState
 from common.world.operator import HOLD_SLOPE_N_S
 from common.world.scenario import LIFT_MIN_M
@@ -36,7 +36,9 @@ def task_report(recording: str | Path) -> dict:
     state_log_ns: list[int] = []  # the recorder's receive times: one clock for states and truth
     phase_log: list[tuple[int, str]] = []
     intents: list[HandIntent] = []
-    for m in McapReader(recording).messages():
+    read = of_streams(streams.TRUTH_ARM.name, streams.TRUTH_HAND.name, streams.ROBOT_STATE.name,
+                      streams.HAND_INTENT.name)  # fmt: skip
+    for m in McapReader(recording).messages(only=read):
         _, stream = keys.stream_of(m.key)
         if stream == streams.TRUTH_ARM.name:
             msg: ArmTruth = m.decode()

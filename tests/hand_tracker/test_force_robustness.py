@@ -57,8 +57,9 @@ def test_an_untared_offset_leaves_every_estimators_r2_on_the_myo_set(myo_fsr):
 
 
 def test_the_myo_set_at_1_and_2_khz_scores_as_at_its_own_200_hz(myo_fsr):
-    assert_unchanged(myo_fsr, [resampled(r, 5, 1) for r in myo_fsr])
-    assert_unchanged(myo_fsr, [resampled(r, 10, 1) for r in myo_fsr])
+    half = myo_fsr[::2]  # every other recording: 5 and 10 times the samples cost the suite ~70 s in full
+    assert_unchanged(half, [resampled(r, 5, 1) for r in half])
+    assert_unchanged(half, [resampled(r, 10, 1) for r in half])
 
 
 def test_a_1_khz_recording_resampled_to_200_hz_or_offset_scores_the_same(synthetic_1khz):

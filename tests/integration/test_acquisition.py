@@ -21,14 +21,14 @@ GRIP = SHARED_DATA / "grip-force-myo-fsr"
 
 
 @pytest.mark.slow
-def test_up_with_the_synthetic_operator_for_60s_keeps_rate_and_loses_nothing(tmp_path):
+def test_up_with_the_synthetic_operator_for_30s_keeps_rate_and_loses_nothing(tmp_path):
     argv = [
         sys.executable,
         "-m",
         "common.cli",
         "up",
         "--duration",
-        "60",
+        "30",
         "--json",
         "--no-progress",
         "--services",

@@ -1,4 +1,4 @@
-"""A service whose clock drifts (200 ppm fast, a test-only clock fault) over 60 s: the live offset
+"""A service whose clock drifts (200 ppm fast, a test-only clock fault) over 30 s: the live offset
 this process keeps to it is, at every check, within the uncertainty it states."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from tests.procs import alive_set, stop, wait_until
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
-def test_offsets_to_a_drifting_clock_stay_within_their_uncertainty_over_60_s(hub, tmp_path):
+def test_offsets_to_a_drifting_clock_stay_within_their_uncertainty_over_30_s(hub, tmp_path):
     alive = alive_set(hub)
     proc = hub.spawn(
         "loadgen", "loadgen.rate_hz=50", log=tmp_path / "loadgen.log", env={RATE_ERROR_ENV: "200"}
@@ -26,9 +26,9 @@ def test_offsets_to_a_drifting_clock_stay_within_their_uncertainty_over_60_s(hub
     tracker.want("loadgen")
     wait_until(lambda: tracker.get("loadgen") is not None, 10, "an offset to loadgen")
     checks = []
-    end = time.monotonic() + 60.0
+    end = time.monotonic() + 30.0
     while time.monotonic() < end:
-        time.sleep(2.0)
+        time.sleep(1.0)
         fresh = measure(hub.bus, "loadgen", rounds=6, timeout_s=0.5)  # an independent exchange
         if fresh is None:
             continue

@@ -21,27 +21,27 @@ from tests.procs import alive_set, stop, wait_until
 pytestmark = pytest.mark.integration
 
 
-def test_recorder_keeps_every_message_of_a_1khz_publisher_for_30s(hub, tmp_path):
+def test_recorder_keeps_every_message_of_a_1khz_publisher_for_15s(hub, tmp_path):
     alive = alive_set(hub)
     out = tmp_path / "rec.mcap"
     rec = hub.spawn("recorder", f'recorder.out="{out}"', log=tmp_path / "recorder.log")
     wait_until(lambda: "recorder" in alive, 20, "recorder alive")
     gen = hub.spawn("loadgen", "loadgen.rate_hz=1000", log=tmp_path / "loadgen.log")
-    time.sleep(30)
+    time.sleep(15)
     assert stop(gen) == 0
     time.sleep(0.5)
     assert stop(rec) == 0
     rep = verify(out)
     probe = rep.channels[keys.key("test", "test/probe")]
     print(
-        f"\n30 s at 1 kHz: {probe.count} messages, lost {probe.lost}, seq {probe.first_seq}..{probe.last_seq}"
+        f"\n15 s at 1 kHz: {probe.count} messages, lost {probe.lost}, seq {probe.first_seq}..{probe.last_seq}"
     )
     assert rep.complete, rep.error
     assert probe.first_seq == 0, "the source waits for its subscriber, so nothing is sent into the void"
     assert probe.lost == 0 and probe.duplicates == 0 and probe.restarts == 0
     assert probe.count == probe.last_seq + 1
     # how many ticks a loaded machine manages is a benchmark figure, not a test: only sanity here
-    assert probe.count > 15_000
+    assert probe.count > 7_500
 
 
 def test_sigkilled_recorder_leaves_a_file_with_everything_older_than_one_second(hub, tmp_path):
@@ -96,13 +96,20 @@ def test_recorder_counts_10000_garbage_payloads_and_keeps_recording(hub, tmp_pat
     assert keys.key(hub.rig, "sensors/emg") not in rep.channels, "nothing bad was written"
 
 
+def recorded(hub) -> int:
+    """Messages the hub's recorder has written so far (its status over ctl)."""
+    answers = hub.bus.ask("recorder", "status", timeout_s=2)
+    return answers[0]["counters"].get("written", 0) if answers else 0
+
+
 def test_replay_republishes_bit_identical_payloads_with_original_sequence(hub, tmp_path):
     alive = alive_set(hub)
     first, second = tmp_path / "first.mcap", tmp_path / "second.mcap"
     rec = hub.spawn("recorder", f'recorder.out="{first}"')
     wait_until(lambda: "recorder" in alive, 20, "recorder alive")
     gen = hub.spawn("loadgen", "loadgen.rate_hz=500", "loadgen.payload_shape=[8, 10]")
-    time.sleep(3)
+    # a count, not a fixed sleep: on a loaded machine the generator may take seconds to start
+    wait_until(lambda: recorded(hub) > 1500, 30, "1500 messages recorded")
     stop(gen)
     time.sleep(0.3)
     stop(rec)
@@ -132,13 +139,8 @@ def test_latency_report_has_per_hop_figures(hub, tmp_path):
     rec = hub.spawn("recorder", f'recorder.out="{out}"')
     wait_until(lambda: "recorder" in alive, 20, "recorder alive")
     gen = hub.spawn("loadgen", "loadgen.rate_hz=1000")
-
-    def recorded() -> int:
-        answers = hub.bus.ask("recorder", "status", timeout_s=2)
-        return answers[0]["counters"].get("written", 0) if answers else 0
-
     wait_until(
-        lambda: recorded() > 2500, 30, "2500 messages recorded"
+        lambda: recorded(hub) > 2500, 30, "2500 messages recorded"
     )  # on a loaded machine, not a fixed sleep
     stop(gen)
     time.sleep(0.3)

@@ -24,6 +24,8 @@ from tests.procs import REPO, read_events, wait_until
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 HOSTS = {"sensing": 62, "estimation": 72, "robot": 78, "prosthesis": 78}  # seconds each host's `up` runs
+# the loopback comparison needs latencies, not the whole task: its hosts run for the task's first 30 s
+LATENCY_ONLY = {"sensing": 30, "estimation": 40, "robot": 46, "prosthesis": 46}
 START_ORDER = ("robot", "prosthesis", "estimation", "sensing")  # consumers first; acquisition waits for them
 
 
@@ -43,8 +45,9 @@ def signal_group(proc: subprocess.Popen, sig: int) -> None:
 
 
 def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int,
-           prefix_of=lambda host: [], port_of=None, restart_router_after_s: float = 0.0) -> dict[str, dict]:  # fmt: skip
-    """Run the router and one `myolink up` per host; return each host's JSON summary.
+           prefix_of=lambda host: [], port_of=None, restart_router_after_s: float = 0.0,
+           durations: dict[str, int] = HOSTS) -> dict[str, dict]:  # fmt: skip
+    """Run the router and one `myolink up` per host (for `durations[host]` s); return each host's JSON summary.
     `port_of(host)` may send a host through another port (a delay proxy) instead of the router's;
     `restart_router_after_s` (from the last host's start) kills the router and starts it again."""
     endpoint = f"tls/{router_ip}:{port}"
@@ -71,7 +74,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             events = tmp / f"{host}.events.jsonl"
             procs[host] = subprocess.Popen(
                 [*prefix_of(host), sys.executable, "-m", "common.cli", "up", "-c", f"deploy/hosts/{host}.toml",
-                 "--duration", str(HOSTS[host]), "--json", "--no-progress", "--events", str(events),
+                 "--duration", str(durations[host]), "--json", "--no-progress", "--events", str(events),
                  "--rig", "lab", "--set", f'bus.connect=["tls/{router_ip}:{(port_of or (lambda h: port))(host)}"]',
                  "--set", f'bus.credentials_dir="{credentials}"', "--set", f'up.run_dir="{tmp / host}"',
                  "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
@@ -86,7 +89,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             timer.start()
         out = {}
         for host, proc in procs.items():
-            stdout, _ = proc.communicate(timeout=HOSTS[host] + 60)
+            stdout, _ = proc.communicate(timeout=durations[host] + 60)
             assert proc.returncode == 0, (host, (tmp / f"{host}.err").read_text()[-3000:])
             out[host] = json.loads(stdout)
         return out
@@ -157,8 +160,13 @@ def _check_task(result: dict[str, dict]) -> dict:
     # held: of ~20 s lifted (lift 8 s + hold 12 s), in wall time
     assert outcome["grasped"] and outcome["lifted_m"] >= 0.05 and outcome["held_s"] >= 15.0, outcome
     assert not outcome["dropped"], outcome
-    report = result["sensing"]  # the recorder's host reports tracking and latency from its recording
-    assert report["tracking"]["joint_rmse_deg"]["mean"] < 5.0, report["tracking"]
+    assert result["sensing"]["tracking"]["joint_rmse_deg"]["mean"] < 5.0, result["sensing"]["tracking"]
+    return _latencies(result)
+
+
+def _latencies(result: dict[str, dict]) -> dict:
+    """The recorder's host reports latency (and tracking) from its recording; no service restarted."""
+    report = result["sensing"]
     assert report["latency"]["end_to_end_ms"]["n"] > 100
     for host, summary in result.items():
         for name, svc in summary["services"].items():
@@ -175,7 +183,7 @@ def result_prosthesis_tracked(latency: dict) -> bool:
 @pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, trained_models):
     """Five hosts, each in its network namespace and with its own monotonic clock, against the
-    same deployment on loopback (one clock, no namespaces)."""
+    same deployment on loopback (one clock, no namespaces; its latencies over the task's first 30 s)."""
     credentials = tmp_path / "credentials"
     init_credentials(credentials, ["localhost", "127.0.0.1", "198.18.0.1"], days=1)
     models = trained_models
@@ -203,7 +211,11 @@ def test_task_completes_across_namespace_hosts_and_matches_loopback(tmp_path, tr
     assert all(abs(e["error_us"]) <= e["bound_us"] + 1.0 for e in offsets.values()), offsets
     # the same deployment on one clock: every host on this machine's loopback
     (tmp_path / "lo").mkdir()
-    lo_latency = _check_task(deploy(tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port()))
+    lo_latency = _latencies(
+        deploy(
+            tmp_path / "lo", credentials, models, "127.0.0.1", free_loopback_port(), durations=LATENCY_ONLY
+        )
+    )
     own, one = ns_latency["end_to_end_ms"]["p50"], lo_latency["end_to_end_ms"]["p50"]
     print("\nhosts with their own clocks:", json.dumps({"offsets_s": CLOCK_OFFSETS_S, "sEMG → finger p50 own clocks": own,
           "one clock (loopback)": one, "comparisons skipped before an offset": skipped, "rejected as future": future,
