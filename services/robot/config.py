@@ -7,8 +7,12 @@ from services.robot.assistant import AssistantRules
 class RobotConfig(ServiceConfig):
     rate_hz: float = 1000.0  # physics and the joint servos (in MuJoCo), 1 ms per step
     # physics steps per wake-up of the loop (Python's share: inputs, setpoints, the grasp force
-    # loop): 2 → the loop wakes at 500 Hz; 1 is the old 1 kHz Python loop
+    # loop): 2 → the loop steps at 500 Hz; 1 is the old 1 kHz Python loop
     steps_per_wake: int = 2
+    # a new joint target or hand intent is taken at the next 1 ms step instead of waiting for
+    # the batch to fill: the loop then wakes every 1 ms, and a wake-up with nothing new and fewer
+    # than steps_per_wake steps owed returns at once (it costs a clock read, not a tick's work)
+    express_inputs: bool = True
     state_rate_hz: float = 100.0
     scene_rate_hz: float = 20.0  # robot/scene: body poses for viewers (Foxglove's 3D panel)
     max_target_age_ms: float = 100.0  # older joint targets: hold position and damp

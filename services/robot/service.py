@@ -49,6 +49,9 @@ class RobotService(Service[RobotConfig]):
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
+        self._batch = (
+            self.config.steps_per_wake if self.config.express_inputs else 1
+        )  # steps owed before a tick
         self._states_per_scene = max(1, round(self.config.state_rate_hz / self.config.scene_rate_hz))
         self._states_per_round = max(1, round(self.config.assistant_round_s * self.config.state_rate_hz))
         self._rules = self.config.assistant_rules()
@@ -79,20 +82,25 @@ class RobotService(Service[RobotConfig]):
         with self._lock:
             self._intent, self._intent_new = msg, True
 
-    # -- the loop: 1 ms physics, a wake-up every steps_per_wake of them ------------------------
+    # -- the loop: 1 ms physics, stepped steps_per_wake at a time ------------------------------
     def loop_rate_hz(self) -> float:
-        return self.config.rate_hz / self.config.steps_per_wake
+        c = self.config
+        return c.rate_hz if c.express_inputs else c.rate_hz / c.steps_per_wake
 
     def step(self, now: int) -> None:
         """Run as many 1 ms physics steps as wall time asks for (at most MAX_CATCH_UP), so the
-        simulation keeps real time even when the OS delays a wake-up on a loaded machine."""
+        simulation keeps real time even when the OS delays a wake-up on a loaded machine. With
+        `express_inputs` the loop wakes every step but steps only once a batch is owed, or at
+        once when a new input waits (read without the lock: a stale False costs one step's wait)."""
         due = int((now - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
         if due > MAX_CATCH_UP:
             self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
             self._step_count += due - MAX_CATCH_UP
             due = MAX_CATCH_UP
-        if due > 0:  # a late wake-up steps all it owes at once: catching up in wake-sized pieces
-            self._advance(now, due)  # cost CPU a loaded machine did not have (docs/results.md)
+        if due <= 0 or (due < self._batch and not (self._target_new or self._intent_new)):
+            return
+        # a late wake-up steps all it owes at once: catching up in wake-sized pieces
+        self._advance(now, due)  # cost CPU a loaded machine did not have (docs/results.md)
 
     def _advance(self, now: int, nstep: int) -> None:
         """One wake-up: take the newest inputs, set the servos, step the physics `nstep` times."""

@@ -97,3 +97,26 @@ def test_a_far_target_is_reached_without_any_joint_passing_its_velocity_limit(ro
     speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
     assert speed.max() <= 1.0, f"joint speed {speed.max(axis=0).round(3).tolist()} × its limit"
     assert np.abs(robot.sim.q - far).max() < np.radians(1.0), "and it got there"
+
+
+def test_with_express_inputs_a_new_intent_is_taken_at_the_next_1_ms_step_not_the_next_batch(robot):
+    """The loop wakes every 1 ms; idle, it steps the physics two steps at a time (as the 500 Hz
+    loop without express inputs does); a new intent is taken at the very next wake-up."""
+    assert robot.loop_rate_hz() == 1000.0
+    assert RobotService(RobotConfig(express_inputs=False), FakeBus(service="robot")).loop_rate_hz() == 500.0
+    clock = robot.bus.clock
+    run_steps(robot, 0.1)
+    stepped = []
+    for _ in range(20):
+        before = robot._step_count
+        robot.step(clock.advance(0.001))
+        stepped.append(robot._step_count - before)
+    assert stepped in ([0, 2] * 10, [2, 0] * 10), stepped
+    if stepped[-1] == 0:  # complete the batch: the intent arrives 1 ms before the next is due
+        robot.step(clock.advance(0.001))
+    robot.bus.inject(streams.HAND_INTENT, HandIntent(gesture="power", force_n=5.0))
+    sent = clock()
+    before = robot._step_count
+    robot.step(clock.advance(0.001))
+    assert robot._step_count - before == 1 and robot._applied_intent is not None
+    assert robot._hand_applied_ns - sent <= 1_000_000
