@@ -59,13 +59,15 @@ class BusConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     resubscribe_after_s: float = 2.0
 
 
-def zenoh_config(cfg: BusConfig, service: str = "") -> zenoh.Config:
+def zenoh_config(cfg: BusConfig, service: str = "", rig: str = "") -> zenoh.Config:
     conf = zenoh.Config.from_file(cfg.zenoh_config_file) if cfg.zenoh_config_file else zenoh.Config()
     conf.insert_json5("mode", json.dumps(cfg.mode))
     if cfg.credentials_dir:
-        from common.security import client_settings
+        from common.security import client_settings, identity
 
-        for path, value in client_settings(Path(cfg.credentials_dir), cfg.user or service).items():
+        credentials = Path(cfg.credentials_dir)
+        user = cfg.user or (identity(credentials, service, rig) if rig else service)
+        for path, value in client_settings(credentials, user).items():
             conf.insert_json5(path, json.dumps(value))
     if cfg.listen and cfg.mode != "client":  # a client only connects
         conf.insert_json5("listen/endpoints", json.dumps(cfg.listen))
@@ -268,7 +270,7 @@ class Bus:
         seed = config.fault_seed * 1_000_003 + zlib.crc32(service.encode())  # per service, reproducible
         self.faults = FaultInjector(config.faults, self.counters, seed=seed)
         try:
-            self.session = zenoh.open(zenoh_config(config, service))
+            self.session = zenoh.open(zenoh_config(config, service, rig))
         except zenoh.ZError as e:  # no router, wrong credentials, TLS refused
             where = ", ".join(config.connect) or "no connect endpoint"
             raise ConnectionError(

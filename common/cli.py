@@ -405,10 +405,11 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def cmd_security_init(args: argparse.Namespace) -> int:
-    from common.security import init_credentials
+    from common.security import init_credentials, parse_rigs
 
     users = args.users.split(",") if args.users else None
-    result = init_credentials(Path(args.out), args.names.split(","), users, days=args.days)
+    rigs = parse_rigs(args.rigs) if args.rigs else None
+    result = init_credentials(Path(args.out), args.names.split(","), users, days=args.days, rigs=rigs)
     print(json.dumps(result, indent=2))
     return 0
 
@@ -660,7 +661,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-acl", action="store_true", help="authenticate but do not restrict (debugging only)")
     p.add_argument(
-        "--rig", help="the rig the access rules are for (default: the config file's rules, rig 'default')"
+        "--rig",
+        help="the rig the access rules are for (default: the config file's rules, rig 'default'); "
+        "a,b,...: several rigs, each with its own users (`security init --rigs`)",
     )
     p.add_argument("--duration", type=float, default=0.0)
     p.add_argument("--log-level", default="INFO")
@@ -678,6 +681,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--names", default="localhost,127.0.0.1", help="the router's DNS names / IPs, comma-separated"
     )
     p.add_argument("--users", help="comma-separated users (default: every role in common/security.py)")
+    p.add_argument("--rigs", help="a,b,...: each service's user on each rig, for one router serving them all "
+                   "(`myolink router --rig a,b,...`)")  # fmt: skip
     p.add_argument("--days", type=int, default=365)
     p.set_defaults(func=cmd_security_init)
     p = sec.add_parser(

@@ -18,7 +18,7 @@ from pathlib import Path
 import zenoh
 
 from common.errors import UserError
-from common.security import DEFAULT_RIG, acl_config, router_settings
+from common.security import DEFAULT_RIG, acl_config, parse_rigs, router_settings
 
 log = logging.getLogger("myolink.router")
 
@@ -26,7 +26,7 @@ log = logging.getLogger("myolink.router")
 def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = True,
                   acl: bool = True, rig: str | None = None) -> zenoh.Config:  # fmt: skip
     """`rig`: the rules are made for this rig from the tables now (default: the file's own, or
-    the default rig's)."""
+    the default rig's); `a,b,c`: for each of these rigs, with per-rig users (`security init --rigs`)."""
     if config_file and not Path(config_file).exists():
         raise UserError(f"router config {config_file} not found")
     conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
@@ -45,9 +45,9 @@ def router_config(config_file: str | None, listen: list[str], credentials: str |
         if acl and (
             rig is not None or not mtls or not json.loads(conf.get_json("access_control")).get("enabled")
         ):
-            conf.insert_json5(
-                "access_control", json.dumps(acl_config(rig or DEFAULT_RIG, bind_certificates=mtls))
-            )
+            rigs = parse_rigs(rig) if rig and "," in rig else None
+            acl = acl_config(rig or DEFAULT_RIG, bind_certificates=mtls, rigs=rigs)
+            conf.insert_json5("access_control", json.dumps(acl))
         elif not acl:
             conf.insert_json5("access_control", json.dumps({"enabled": False}))
     elif any(e.startswith(("tls/", "quic/")) for e in json.loads(conf.get_json("listen/endpoints")) or []):

@@ -61,14 +61,40 @@ def subscribes(user: str, role: Role) -> list[str]:
     )
 
 
-def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
+RIG_USER_SEP = "@"  # never in a rig or service name (keys.check_chunk)
+
+
+def rig_user(service: str, rig: str) -> str:
+    """The zenoh username of `service` on rig `rig` where one router serves several rigs: each
+    rig's services are users of their own, so one rig's acquisition cannot publish into another's."""
+    return f"{service}{RIG_USER_SEP}{keys.check_chunk(rig)}"
+
+
+def identity(credentials: Path, service: str, rig: str) -> str:
+    """Whom `service` logs in as: its user on `rig` where the credentials have one (made with
+    `security init --rigs`, for a router serving several rigs), else its own name."""
+    per_rig = rig_user(service, rig)
+    return per_rig if password_file(credentials, per_rig).exists() else service
+
+
+def parse_rigs(text: str) -> list[str]:
+    """`a,b,c` → the rigs, each a plain key chunk, no repeats."""
+    rigs = [keys.check_chunk(r.strip()) for r in text.split(",") if r.strip()]
+    if not rigs or len(set(rigs)) != len(rigs):
+        raise UserError(f"rigs {text!r}: give distinct names, comma-separated")
+    return rigs
+
+
+def _rules_for(user: str, role: Role, rig: str, rule_prefix: str = "") -> list[dict]:
     """Every right of `user` on rig `rig` only: a key of another rig, or a wildcard reaching every
-    rig (a declaration wider than a rule's key never matches it), is refused."""
+    rig (a declaration wider than a rule's key never matches it), is refused. Rule ids start with
+    `rule_prefix` (default: the user)."""
     rules: list[dict] = []
+    prefix = rule_prefix or user
 
     def rule(what: str, flows: list[str], messages: list[str], names: list[str]) -> None:
         if names:
-            rules.append({"id": f"{user}:{what}", "permission": "allow", "flows": flows,
+            rules.append({"id": f"{prefix}:{what}", "permission": "allow", "flows": flows,
                           "messages": messages, "key_exprs": [keys.key(rig, n) for n in names]})  # fmt: skip
 
     publish, subscribe = publishes(user), subscribes(user, role)
@@ -110,23 +136,28 @@ def _rules_for(user: str, role: Role, rig: str) -> list[dict]:
 
 
 def acl_config(
-    rig: str = DEFAULT_RIG, roles: dict[str, Role] | None = None, bind_certificates: bool = True
+    rig: str = DEFAULT_RIG,
+    roles: dict[str, Role] | None = None,
+    bind_certificates: bool = True,
+    rigs: list[str] | None = None,
 ) -> dict:
     """The zenoh `access_control` block for one rig: default deny, one subject and one policy per
     user. `bind_certificates` (mutual TLS): a user's subject is its name *and* a client
     certificate with that name as CN, so one service's password with another's certificate
-    matches no subject and may do nothing."""
+    matches no subject and may do nothing. With `rigs` (one router for several rigs) the users are
+    per rig (`rig_user`), each with its role's rights on its own rig's keys only."""
     roles = ROLES if roles is None else roles
-    keys.check_chunk(rig)
     rules, subjects, policies = [], [], []
-    for user, role in roles.items():
-        mine = _rules_for(user, role, rig)
-        rules += mine
-        subject: dict = {"id": user, "usernames": [user]}
-        if bind_certificates:
-            subject["cert_common_names"] = [user]
-        subjects.append(subject)
-        policies.append({"id": user, "rules": [r["id"] for r in mine], "subjects": [user]})
+    for one_rig in rigs or [keys.check_chunk(rig)]:
+        for service, role in roles.items():
+            user = rig_user(service, one_rig) if rigs else service
+            mine = _rules_for(service, role, one_rig, rule_prefix=user)
+            rules += mine
+            subject: dict = {"id": user, "usernames": [user]}
+            if bind_certificates:
+                subject["cert_common_names"] = [user]
+            subjects.append(subject)
+            policies.append({"id": user, "rules": [r["id"] for r in mine], "subjects": [user]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}  # fmt: skip
 
@@ -156,9 +187,18 @@ def _openssl(*args: str) -> None:
         raise UserError(f"openssl {args[0]} failed: {e.stderr.decode(errors='replace').strip()}") from None
 
 
-def init_credentials(out: Path, names: list[str], users: list[str] | None = None, days: int = 365) -> dict:
+def init_credentials(
+    out: Path,
+    names: list[str],
+    users: list[str] | None = None,
+    days: int = 365,
+    rigs: list[str] | None = None,
+) -> dict:
     """A private CA, the router's certificate for `names` (DNS names or IPs), and per user a
-    password and a client certificate (CN = the user) for mutual TLS."""
+    password and a client certificate (CN = the user) for mutual TLS. With `rigs`, the users are
+    each service's user on each rig (`rig_user`), for one router serving them all."""
+    if rigs:
+        users = [rig_user(service, rig) for rig in rigs for service in (users or list(ROLES))]
     out.mkdir(parents=True, exist_ok=True)
     ca_key, ca = out / "ca.key", out / CA_FILE
     _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca),

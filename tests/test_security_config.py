@@ -63,3 +63,24 @@ def test_the_rules_bind_each_user_to_its_certificate_unless_mutual_tls_is_off(tm
         robot = next(s for s in subjects if s["id"] == "robot")
         assert robot["usernames"] == ["robot"]
         assert robot.get("cert_common_names") == (["robot"] if mtls else None), (mtls, robot)
+
+
+def test_for_several_rigs_each_user_is_a_service_on_one_rig_with_rights_there_only():
+    from common.security import rig_user
+
+    acl = acl_config(rigs=["lab1", "lab2"])
+    subjects = {s["id"]: s for s in acl["subjects"]}
+    assert set(subjects) == {rig_user(u, r) for r in ("lab1", "lab2") for u in ROLES}
+    assert (
+        subjects["robot@lab2"]["usernames"] == ["robot@lab2"] == subjects["robot@lab2"]["cert_common_names"]
+    )
+    rules = {r["id"]: r for r in acl["rules"]}
+    assert len(rules) == len(acl["rules"]), "rule ids are unique across rigs"
+    for policy in acl["policies"]:
+        rig = policy["id"].split("@")[1]
+        assert all(
+            k.startswith(f"myolink/{rig}/") for rid in policy["rules"] for k in rules[rid]["key_exprs"]
+        )
+    # the roles' rights are the single-rig ones, rig by rig
+    one = {r["id"]: r["key_exprs"] for r in acl_config("lab2")["rules"]}
+    assert {rid.replace("@lab2", ""): r["key_exprs"] for rid, r in rules.items() if "@lab2:" in rid} == one
