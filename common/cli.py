@@ -116,7 +116,8 @@ def cmd_study_scale(args: argparse.Namespace) -> int:
              "max_p50_ms": args.max_p50_ms, "max_p99_ms": args.max_p99_ms, "max_cpu_frac": args.max_cpu_frac}  # fmt: skip
     limits = Limits(**{k: v for k, v in given.items() if v is not None})  # the rest: Limits' defaults
     result = run_scale(parse_rigs(args.rigs), args.window, Path(args.out), extra, limits,
-                       progress=not args.no_progress, settle_s=args.settle, start_timeout_s=args.start_timeout)  # fmt: skip
+                       progress=not args.no_progress, settle_s=args.settle, start_timeout_s=args.start_timeout,
+                       secure=args.secure)  # fmt: skip
     return print_study(args, result, "scale.md")
 
 
@@ -633,6 +634,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="saturated when either path's p99 is above (100: the robot's joint-target watchdog)")  # fmt: skip
     p.add_argument("--max-cpu-frac", type=float,
                    help="saturated when the study's processes use this share of all cores (0.9)")  # fmt: skip
+    p.add_argument("--secure", action="store_true",
+                   help="one secured router for all the rigs (TLS, passwords, client certificates, per-rig users)")  # fmt: skip
     p.add_argument("--out", default="runs/scale", help="folder for the runs, scale.json, scale.md, scale.png")
     p.add_argument(
         "--config", "-c", help="system config for the rigs (default: the built-in embedded system)"

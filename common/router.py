@@ -18,7 +18,7 @@ from pathlib import Path
 import zenoh
 
 from common.errors import UserError
-from common.security import DEFAULT_RIG, acl_config, parse_rigs, router_settings
+from common.security import DEFAULT_RIG, acl_config, has_rig_users, parse_rigs, router_settings
 
 log = logging.getLogger("myolink.router")
 
@@ -26,7 +26,8 @@ log = logging.getLogger("myolink.router")
 def router_config(config_file: str | None, listen: list[str], credentials: str | None, mtls: bool = True,
                   acl: bool = True, rig: str | None = None) -> zenoh.Config:  # fmt: skip
     """`rig`: the rules are made for this rig from the tables now (default: the file's own, or
-    the default rig's); `a,b,c`: for each of these rigs, with per-rig users (`security init --rigs`)."""
+    the default rig's); `a,b,c`: for each of these rigs, with per-rig users (`security init --rigs`;
+    credentials with such users get per-rig rules for one rig too)."""
     if config_file and not Path(config_file).exists():
         raise UserError(f"router config {config_file} not found")
     conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
@@ -45,7 +46,13 @@ def router_config(config_file: str | None, listen: list[str], credentials: str |
         if acl and (
             rig is not None or not mtls or not json.loads(conf.get_json("access_control")).get("enabled")
         ):
-            rigs = parse_rigs(rig) if rig and "," in rig else None
+            rigs = parse_rigs(rig) if rig else None
+            if rigs and not has_rig_users(Path(credentials)):
+                if len(rigs) > 1:
+                    raise UserError(
+                        f"--rig {rig}: several rigs need per-rig users (security init --rigs {rig})"
+                    )
+                rigs = None  # one rig, its users the services' names
             acl = acl_config(rig or DEFAULT_RIG, bind_certificates=mtls, rigs=rigs)
             conf.insert_json5("access_control", json.dumps(acl))
         elif not acl:

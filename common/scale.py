@@ -1,6 +1,7 @@
 """`myolink study scale`: how many rigs one zenoh router carries, and what each more costs.
 
-Per rig count N: a fresh router (`myolink router`, plain TCP on loopback) and N rigs, each its own
+Per rig count N: a fresh router (`myolink router`, plain TCP on loopback; with `--secure` TLS,
+passwords, client certificates and the per-rig ACL) and N rigs, each its own
 `myolink up` on its own `myolink/<rig>/` prefix with the synthetic acquisition, both trackers and
 the actuator stand-in (services/actuator_stub: the robot's latency stamps, no MuJoCo), every
 service a zenoh client of the router, so every message of every rig passes through it. Once each
@@ -176,12 +177,21 @@ def _spent(before: dict[int, float], after: dict[int, float]) -> float:
 class _Step:
     """One rig count: the router, the rigs' supervisors, and one study session per rig."""
 
-    def __init__(self, rigs: int, out: Path, extra: list[str]) -> None:
+    def __init__(self, rigs: int, out: Path, extra: list[str], secure: bool = False) -> None:
         self.rigs = rigs
         self.out = out / f"rigs-{rigs}"
         self.out.mkdir(parents=True, exist_ok=True)
-        self.endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+        self.secure = secure
+        scheme = "tls" if secure else "tcp"
+        self.endpoint = f"{scheme}/127.0.0.1:{free_loopback_port()}"
+        self.credentials = self.out / "credentials"
         self.extra = extra
+        if secure:  # one secured router for all the rigs: each rig's services are users of their own
+            from common.security import init_credentials
+
+            init_credentials(self.credentials, ["127.0.0.1"], users=[*RIG_SERVICES, "supervisor", "ctl"],
+                             days=1, rigs=[self.rig_name(i) for i in range(rigs)])  # fmt: skip
+            self.extra = [*extra, "--set", f"bus.credentials_dir={json.dumps(str(self.credentials))}"]
         self.router: subprocess.Popen | None = None
         self.ups: dict[str, subprocess.Popen] = {}
         self.buses: dict[str, Any] = {}
@@ -190,17 +200,31 @@ class _Step:
     def rig_name(self, i: int) -> str:
         return f"scale{i:02d}"
 
-    def start_router(self, timeout_s: float = 20.0) -> None:
+    def _study_bus(self, rig: str) -> Any:
+        """The study's own session on `rig`: it asks the stand-in and every service (as `ctl`
+        there when the router is secured)."""
         from common.bus import Bus, BusConfig
 
-        log = open(self.out / "router.log", "wb")  # noqa: SIM115  (the child keeps it)
-        self.router = subprocess.Popen([sys.executable, "-m", "common.cli", "router", "--listen", self.endpoint],
-                                       cwd=REPO, stdout=log, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)  # fmt: skip
-        deadline = time.monotonic() + timeout_s
         cfg = BusConfig(mode="client", connect=[self.endpoint], listen=[])
+        if self.secure:
+            from common.security import rig_user
+
+            cfg = BusConfig(mode="client", connect=[self.endpoint], listen=[],
+                            credentials_dir=str(self.credentials), user=rig_user("ctl", rig))  # fmt: skip
+        return Bus(cfg, rig=rig, service="scale_study")
+
+    def start_router(self, timeout_s: float = 20.0) -> None:
+        argv = [sys.executable, "-m", "common.cli", "router", "--listen", self.endpoint]
+        if self.secure:
+            argv += ["--credentials", str(self.credentials),
+                     "--rig", ",".join(self.rig_name(i) for i in range(self.rigs))]  # fmt: skip
+        log = open(self.out / "router.log", "wb")  # noqa: SIM115  (the child keeps it)
+        self.router = subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+                                       preexec_fn=die_with_parent)  # fmt: skip
+        deadline = time.monotonic() + timeout_s
         while True:
             try:
-                self.buses[self.rig_name(0)] = Bus(cfg, rig=self.rig_name(0), service="scale_study")
+                self.buses[self.rig_name(0)] = self._study_bus(self.rig_name(0))
                 return
             except ConnectionError:
                 if time.monotonic() > deadline or self.router.poll() is not None:
@@ -208,8 +232,6 @@ class _Step:
                 time.sleep(0.2)
 
     def start_rig(self, i: int, max_s: float) -> None:
-        from common.bus import Bus, BusConfig
-
         rig = self.rig_name(i)
         argv = [sys.executable, "-m", "common.cli", "up", "--json", "--no-progress", "--no-floor",
                 "--duration", str(max_s), "--rig", rig, "--services", ",".join(RIG_SERVICES),
@@ -219,8 +241,7 @@ class _Step:
             self.ups[rig] = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=err,
                                              preexec_fn=die_with_parent)  # fmt: skip
         if rig not in self.buses:
-            cfg = BusConfig(mode="client", connect=[self.endpoint], listen=[])
-            self.buses[rig] = Bus(cfg, rig=rig, service="scale_study")
+            self.buses[rig] = self._study_bus(rig)
 
     def flowing(self, rig: str) -> bool:
         """Whether this rig's stand-in has applied both kinds of command (at least once each)."""
@@ -233,7 +254,10 @@ class _Step:
     def snapshot(self, rig: str) -> dict[str, Any] | None:
         bus = self.buses[rig]
         stub = bus.ask(STUB, "latency", timeout_s=3.0)
-        statuses = [a for a in bus.ask("*", "status", timeout_s=3.0) if "counters" in a]
+        # each by name: a secured router's rules refuse a wildcard query (wider than any rule)
+        statuses = [
+            a for name in RIG_SERVICES for a in bus.ask(name, "status", timeout_s=3.0) if "counters" in a
+        ]
         if not stub or "samples_ms" not in stub[0]:
             return None
         return {"t_ns": time.monotonic_ns(), "samples_ms": stub[0]["samples_ms"], "streams": stub[0]["streams"],
@@ -276,11 +300,11 @@ class _Step:
 
 def run_step(rigs: int, window_s: float, out: Path, extra: list[str], settle_s: float = 2.0,
              start_timeout_s: float | None = None, models_ready: bool = False,
-             say=lambda _text: None) -> dict[str, Any]:  # fmt: skip
+             say=lambda _text: None, secure: bool = False) -> dict[str, Any]:  # fmt: skip
     """One rig count, from nothing running to nothing running."""
     start_timeout_s = start_timeout_s if start_timeout_s is not None else 30.0 + 6.0 * rigs
     max_s = start_timeout_s + settle_s + window_s + 60.0  # the supervisors' own end, should we die
-    step = _Step(rigs, out, extra)
+    step = _Step(rigs, out, extra, secure=secure)
     started = time.monotonic()
     try:
         say("router")
@@ -359,8 +383,11 @@ def models_exist(extra: list[str]) -> bool:
 
 
 def run_scale(rigs: list[int], window_s: float, out: Path, extra: list[str], limits: Limits,
-              progress: bool = True, settle_s: float = 2.0, start_timeout_s: float | None = None) -> dict[str, Any]:  # fmt: skip
-    """Every rig count in turn until one saturates; writes scale.json, scale.md, scale.png."""
+              progress: bool = True, settle_s: float = 2.0, start_timeout_s: float | None = None,
+              secure: bool = False) -> dict[str, Any]:  # fmt: skip
+    """Every rig count in turn until one saturates; writes scale.json, scale.md, scale.png.
+    `secure`: the router with TLS, passwords, client certificates and per-rig ACL (its users
+    made for each rig count in the step's folder)."""
     from tqdm import tqdm
 
     if window_s <= 0:
@@ -375,7 +402,7 @@ def run_scale(rigs: list[int], window_s: float, out: Path, extra: list[str], lim
         for n in rigs:
             bar.set_postfix_str(f"{n} rigs")
             row = run_step(n, window_s, out, extra, settle_s=settle_s, models_ready=models_exist(extra),
-                           start_timeout_s=start_timeout_s,
+                           start_timeout_s=start_timeout_s, secure=secure,
                            say=lambda text, n=n: bar.set_postfix_str(f"{n} rigs: {text}"))  # fmt: skip
             row["saturated"] = saturation(row, limits, cores)
             rows.append(row)
@@ -383,7 +410,7 @@ def run_scale(rigs: list[int], window_s: float, out: Path, extra: list[str], lim
             if row["saturated"]:
                 stopped_by = {"rigs": n, "reasons": row["saturated"]}
                 break
-    result = {"rigs_asked": rigs, "window_s": window_s, "limits": asdict(limits), "cores": cores,
+    result = {"rigs_asked": rigs, "window_s": window_s, "secure": secure, "limits": asdict(limits), "cores": cores,
               "loadavg_at_start": [round(x, 2) for x in load], "loadavg_at_end": [round(x, 2) for x in os.getloadavg()],
               "services_per_rig": list(RIG_SERVICES), "wall_s": round(time.monotonic() - started, 1),
               "rows": rows, "stopped_by": stopped_by}  # fmt: skip

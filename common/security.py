@@ -44,6 +44,7 @@ ROLES: dict[str, Role] = {
     "robot": Role(),
     "prosthesis": Role(),
     "trials": Role(),  # the online tests: targets out, robot state and hand intent in
+    "actuator_stub": Role(),  # the scale study's stand-in for the robot: commands in, nothing out
     "recorder": Role(asks=("*/clock",), reads_everything=True, watches_alive=True),  # offsets for latency
     "view": Role(reads_everything=True),  # the Foxglove live view: watches, drives nothing
     "supervisor": Role(asks=("**",), answers_ctl=False, watches_alive=True),
@@ -75,6 +76,14 @@ def identity(credentials: Path, service: str, rig: str) -> str:
     `security init --rigs`, for a router serving several rigs), else its own name."""
     per_rig = rig_user(service, rig)
     return per_rig if password_file(credentials, per_rig).exists() else service
+
+
+def has_rig_users(credentials: Path) -> bool:
+    """Whether `security init --rigs` made these credentials (users like `robot@lab1`)."""
+    users = credentials / USERS_FILE
+    return users.exists() and any(
+        RIG_USER_SEP in line.split(":", 1)[0] for line in users.read_text().splitlines()
+    )
 
 
 def parse_rigs(text: str) -> list[str]:

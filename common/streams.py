@@ -80,9 +80,9 @@ CUE = Stream("protocol/cue", CalibrationCue, "acquisition", ("arm_tracker",), ex
              doc="calibration posture cues")  # fmt: skip
 TARGET = Stream("protocol/target", TrialTarget, "trials", ("acquisition",), express=True, optional_for=("acquisition",),
                 doc="an online test's current target, for the operator (or a person's display)")  # fmt: skip
-JOINT_TARGET = Stream("arm/joint_target", JointTarget, "arm_tracker", ("robot",), express=True,
+JOINT_TARGET = Stream("arm/joint_target", JointTarget, "arm_tracker", ("robot", "actuator_stub"), express=True,
                       doc="7 joint targets for the robot arm")  # fmt: skip
-HAND_INTENT = Stream("hand/intent", HandIntent, "hand_tracker", ("robot", "prosthesis", "trials"), express=True,
+HAND_INTENT = Stream("hand/intent", HandIntent, "hand_tracker", ("robot", "prosthesis", "trials", "actuator_stub"), express=True,
                      doc="gesture + grasp force for the robot hand and the prosthesis")  # fmt: skip
 ROBOT_STATE = Stream("robot/state", RobotState, "robot", ("acquisition", "trials"), optional_for=("acquisition",),
                      doc="the simulated arm and hand, 100 Hz (the closed-loop operator watches it)")  # fmt: skip

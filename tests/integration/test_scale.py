@@ -1,5 +1,6 @@
-"""`myolink study scale` for real: two rigs through one router, each its own supervisor and
-services on its own prefix, and the sweep stopping at the first rig count that saturates."""
+"""`myolink study scale` for real: two rigs through one secured router (TLS, client certificates,
+per-rig users and rules), each its own supervisor and services on its own prefix, and the sweep
+stopping at the first rig count that saturates."""
 
 from __future__ import annotations
 
@@ -14,20 +15,20 @@ from tests.procs import REPO
 
 
 @pytest.mark.integration
-def test_two_rigs_through_one_router_give_a_row_and_the_sweep_stops_where_it_saturates(
+def test_two_rigs_through_one_secured_router_give_a_row_and_the_sweep_stops_where_it_saturates(
     tmp_path, trained_models
 ):
     g, f = trained_models / "gesture.json", trained_models / "force.json"
     argv = [sys.executable, "-m", "common.cli", "study", "scale", "--rigs", "2,4", "--window", "2", "--settle", "0.5",
             "--start-timeout", "120",  # ~15 s on a quiet machine; a starved one may need far more
             "--max-cpu-frac", "0.0001",  # any CPU at all saturates: the sweep must stop after 2 rigs
-            "--out", str(tmp_path), "--json", "--no-progress",
+            "--out", str(tmp_path), "--json", "--no-progress", "--secure",
             "--set", f'hand_tracker.gesture_model="{g}"', "--set", f'hand_tracker.force_model="{f}"']  # fmt: skip
     done = subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout)
     [row] = result["rows"]
-    assert row["rigs"] == 2 and row["flowing"] == 2  # both stand-ins answered on their own prefix
+    assert result["secure"] and row["rigs"] == 2 and row["flowing"] == 2  # both stand-ins, each on its prefix
     assert result["stopped_by"]["rigs"] == 2 and result["stopped_by"]["reasons"][-1].startswith("CPU")
     for path in (SEMG_TO_FINGER, IMU_TO_JOINT):
         assert row["latency_ms"][path]["n"] > 10 and row["latency_ms"][path]["p50"] > 0
