@@ -21,7 +21,7 @@ SCENARIOS = sorted((REPO / "deploy" / "faults").glob("*.toml"))
 def test_scenario_meets_its_expectations(scenario, trained_models, tmp_path):
     models = trained_models
     done = subprocess.run(
-        [sys.executable, "-m", "common.cli", "up", "--scenario", str(scenario), "--json", "--no-progress",
+        [sys.executable, "-m", "common.cli", "up", "--scenario", str(scenario), "--json", "--no-progress", "--no-floor",
          "--set", f'up.run_dir="{tmp_path / "run"}"',
          "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
          "--set", f'hand_tracker.force_model="{models / "force.json"}"'],

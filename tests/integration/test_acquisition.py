@@ -31,6 +31,7 @@ def test_up_with_the_synthetic_operator_for_30s_keeps_rate_and_loses_nothing(tmp
         "30",
         "--json",
         "--no-progress",
+        "--no-floor",  # the robot loop's floor: no robot here
         "--services",
         "recorder,acquisition",
         "--set",

@@ -27,6 +27,7 @@ def start_up(tmp_path, duration_s: float, *extra: str) -> tuple[subprocess.Popen
         str(duration_s),
         "--json",
         "--no-progress",
+        "--no-floor",  # the robot loop's floor: no robot here
         "--events",
         str(events),
         "--services",

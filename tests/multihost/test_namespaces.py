@@ -74,7 +74,7 @@ def deploy(tmp: Path, credentials: Path, models: Path, router_ip: str, port: int
             events = tmp / f"{host}.events.jsonl"
             procs[host] = subprocess.Popen(
                 [*prefix_of(host), sys.executable, "-m", "common.cli", "up", "-c", f"deploy/hosts/{host}.toml",
-                 "--duration", str(durations[host]), "--json", "--no-progress", "--events", str(events),
+                 "--duration", str(durations[host]), "--json", "--no-progress", "--no-floor", "--events", str(events),
                  "--rig", "lab", "--set", f'bus.connect=["tls/{router_ip}:{(port_of or (lambda h: port))(host)}"]',
                  "--set", f'bus.credentials_dir="{credentials}"', "--set", f'up.run_dir="{tmp / host}"',
                  "--set", f'hand_tracker.gesture_model="{models / "gesture.json"}"',
