@@ -96,6 +96,7 @@ class Publisher(Generic[M]):
         self._seq = 0
         self._counts = bus.counters.values
         self._service = bus.service
+        self._faults = bus.faults
 
     def put(self, msg: M) -> None:
         if not isinstance(msg, self.type):  # caught here, not as `rejected.decode` far away
@@ -113,7 +114,11 @@ class Publisher(Generic[M]):
             hops.append(Hop(self._service, h.stamp_ns, send))
             if not h.origin:
                 h.origin = [Origin(self.stream, seq, h.stamp_ns)]
-        self.put_encoded(encode(msg))
+        if self._faults.active:
+            self.put_encoded(encode(msg))
+            return
+        self._z.put(encode(msg))  # put_encoded's common case, one Python call shorter
+        self._counts["published"] += 1
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Block until some subscriber matches this key (or timeout); True if one does.
@@ -128,7 +133,7 @@ class Publisher(Generic[M]):
 
     def put_encoded(self, payload: bytes) -> None:
         """Send an encoded message (replay, benchmarks, and put): through the injected faults, if any."""
-        faults = self._bus.faults
+        faults = self._faults
         link = faults.link(self.stream) if faults.active else None
         if link is None:
             self._z.put(payload)
@@ -158,6 +163,10 @@ class Subscription(Generic[M]):
         self._handler = handler
         self._queue: collections.deque[M] = collections.deque(maxlen=queue_size)
         self._trace = trace
+        # read on every message: looked up once here (the bus never replaces them)
+        self._clocks = bus.clocks.clocks
+        self._max_future_ns = bus.config.max_future_ns
+        self._service = bus.service
         self.last_recv_ns: int | None = None
         self.latest: M | None = None
         self.redeclared_ns = 0
@@ -191,22 +200,26 @@ class Subscription(Generic[M]):
         except (BadMessage, ValueError, TypeError) as e:
             bus.reject("invalid", str(sample.key_expr), e)
             return
-        hops = msg.header.hops
+        header = msg.header
+        hops = header.hops
         if hops:  # the stamp is on the source's clock (its first hop): compare only through its offset
             source = hops[0].service
-            remote = bus.clocks.clocks.get(source)
+            remote = self._clocks.get(source)
             if remote is None:
                 self._counts["clock.unchecked"] += 1  # no offset known yet: skipped, and asked for
                 bus.clocks.want(source)
             else:
-                ahead = msg.header.stamp_ns - remote.offset_at(recv) - recv
-                if ahead > bus.config.max_future_ns + remote.uncertainty_at(recv):
+                ahead = header.stamp_ns - remote.offset_at(recv) - recv
+                # the bound is never negative, so only a stamp already past the limit costs its
+                # computation (a minimum over the clock's recent exchanges)
+                limit = self._max_future_ns
+                if ahead > limit and ahead > limit + remote.uncertainty_at(recv):
                     bus.reject(
                         "future", str(sample.key_expr), f"stamp {ahead} ns in the future of {source}'s clock"
                     )
                     return
         if self._trace:
-            msg.header.hops.append(Hop(bus.service, recv))
+            hops.append(Hop(self._service, recv))
         self.last_recv_ns = recv
         self.latest = msg
         if self._handler is None:

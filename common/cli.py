@@ -315,12 +315,23 @@ def cmd_bench_transport(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_hot_path(args: argparse.Namespace) -> int:
-    from common.bench.hot_path import run_hot_path_bench
+    from common.bench.hot_path import round_trip_steps, run_hot_path_bench
 
+    if args.cold_calls < 1:
+        print("bench hot-path: --cold-calls must be at least 1", file=sys.stderr)
+        return 2
     result = run_hot_path_bench(tuple(int(c) for c in args.channels.split(",")))
+    result["round_trip"] = round_trip_steps(calls=args.cold_calls)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
+    rt = result["round_trip"]
+    print(
+        f"bench transport's round trip, one side each ({rt['message']}, {rt['payload_bytes']} bytes), µs per call:"
+    )
+    print(f"  {'step':<26} {'warm':>8} {'cold':>8}")
+    for k, v in rt["steps"].items():
+        print(f"  {k:<26} {v['warm_us']:8.2f} {v['cold_us']:8.2f}")
     for c, steps in result["sizes"].items():
         print(
             f"{c} channels × {result['samples_per_block']} samples ({steps['payload_bytes']} bytes), µs per call:"
@@ -562,6 +573,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench_transport)
     p = cli.bench.add_parser("hot-path", help="each step of the bus's send and receive paths, µs per call")
     p.add_argument("--channels", default="8,64,256", help="sEMG channel counts (50 samples a block)")
+    p.add_argument("--cold-calls", type=int, default=300,
+                   help="single calls per step for the round trip's cold figures (one per ms)")  # fmt: skip
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_hot_path)
     p = cli.bench.add_parser("router", help="the secured router's CPU with and without --audit")

@@ -61,3 +61,17 @@ def test_loop_bench_counts_every_tick_whose_work_outlasts_the_period():
     slow = run_loop_bench(rate_hz=200.0, work_us=6000.0, seconds=0.3)  # 6 ms of work, 5 ms period
     assert slow["overruns"] == slow["wake_late"]["n"]  # every step overran
     assert slow["ticks"] > slow["overruns"]  # and the ticks it skipped still count in the rate's base
+
+
+def test_hot_path_steps_time_each_step_of_both_sides_warm_and_cold():
+    """Figures are for `myolink bench hot-path` (full size); here: every step is there, and the
+    whole receive path costs more than its cheapest step (the timing's own floor)."""
+    from common.bench.hot_path import round_trip_steps
+
+    r = round_trip_steps(calls=5, period_s=0.0005, number=5)
+    steps = r["steps"]
+    for name in ("send.encode_and_crc", "send.zenoh_put", "send.whole_put", "receive.decode",
+                 "receive.clock_bound", "receive.whole_on_sample", "floor.empty_call"):  # fmt: skip
+        assert steps[name]["warm_us"] > 0 and steps[name]["cold_us"] > 0
+    assert steps["receive.whole_on_sample"]["warm_us"] > steps["floor.empty_call"]["warm_us"]
+    assert r["payload_bytes"] > 1600  # 8×50 float32 and the header

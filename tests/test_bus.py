@@ -166,3 +166,31 @@ def test_a_stamp_from_a_clock_with_no_offset_yet_is_counted_not_judged(pair):
     wait_until(lambda: (raw.put(encode(msg)), len(got) > 0)[1], 10, "delivered")
     assert b.counters.get("rejected.future") == 0
     assert b.counters.get("clock.unchecked") >= 1 and "elsewhere" in b.clocks.wanted_ns
+
+
+def test_a_stamp_past_the_limit_is_judged_against_its_clocks_bound(pair):
+    """The bound is computed only once a stamp is past the limit (the hot path skips it below):
+    past the limit but within the bound is admitted, past both is rejected."""
+    from common.clocksync import Offset, RemoteClock
+
+    a, b = pair
+    got: list[EmgBlock] = []
+    sub = b.subscribe(streams.EMG, got.append)
+    pub = a.publisher(streams.EMG)
+    wait_until(lambda: (pub.put(emg()), len(got) > 0)[1], 10, "routes to form")
+    time.sleep(0.3)
+    wide = RemoteClock()  # offset 0 within ± 1 s (one exchange with a 2 s round trip)
+    wide.add(Offset(offset_ns=0, rtt_ns=2_000_000_000, at_ns=now_ns()))
+    b.clocks.clocks["gamma"] = wide
+    raw = a.session.declare_publisher(sub.key, congestion_control=zenoh.CongestionControl.BLOCK)
+    base = b.counters.get("rejected.future")
+    got.clear()
+    stamps = []
+    for ahead_s in (0.1, 0.6, 3.0):  # within the limit (0.2 s), within limit + bound, past both
+        stamp = now_ns() + int(ahead_s * 1e9)
+        stamps.append(stamp)
+        raw.put(encode(EmgBlock(header=Header(stamp_ns=stamp, hops=[Hop("gamma", stamp, stamp)]),
+                                rate_hz=1e3, samples=NDArray.from_numpy(np.ones((4, 8), np.float32)))))  # fmt: skip
+    wait_until(lambda: len(got) + b.counters.get("rejected.future") - base >= 3, 10, "all three judged")
+    assert [m.header.stamp_ns for m in got] == stamps[:2]
+    assert b.counters.get("rejected.future") - base == 1

@@ -68,8 +68,16 @@ def test_derived_header_keeps_newest_origin_per_stream_and_continues_the_trace()
     assert [o.seq for o in d.origin] == [2]
     assert [h.service for h in d.hops] == ["acq", "ht"] and d.hops[-1].recv_ns == 220
     single = Header.derived_from(a)
+    # the copy made in C holds what a Header built field by field holds, and a fresh seq
+    assert single == Header(
+        stamp_ns=100, origin=[Origin("sensors/emg", 1, 100)], hops=[Hop("acq", 100, 110), Hop("ht", 120)]
+    )
+    assert Header.derived_from(a, stamp_ns=150).stamp_ns == 150 and Header.derived_from(Header()) == Header()
     single.hops[-1].send_ns = 999
+    single.hops.append(Hop("robot", 130))
+    single.origin.append(Origin("sensors/imu/hand", 1, 90))
     assert a.hops[-1].send_ns == -1, "deriving must not mutate the input's trace"
+    assert len(a.hops) == 2 and len(a.origin) == 1, "nor share its lists"
 
 
 def test_old_recordings_without_new_fields_still_decode():
