@@ -22,7 +22,8 @@ from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
 from common.messages.system import ClockOffsets, Health, LogRecord, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
-_encoder = msgspec.msgpack.Encoder()
+_encode = msgspec.msgpack.Encoder().encode
+_crc32 = zlib.crc32
 
 
 class CorruptFrame(ValueError):
@@ -32,7 +33,7 @@ class CorruptFrame(ValueError):
 def frame(body: bytes) -> bytes:
     """msgpack body + CRC-32 (4 bytes, little endian): a flipped byte is caught, not decoded into
     a plausible but wrong command (TCP's checksum does not cover what happens above it)."""
-    return body + zlib.crc32(body).to_bytes(4, "little")
+    return body + _crc32(body).to_bytes(4, "little")
 
 
 def unframe(payload: bytes) -> bytes:
@@ -43,7 +44,9 @@ def unframe(payload: bytes) -> bytes:
 
 
 def encode(msg: Message) -> bytes:
-    return frame(_encoder.encode(msg))
+    """`frame(msgpack(msg))`, written out: every publish runs it, and a call less is ~1 µs cold."""
+    body = _encode(msg)
+    return body + _crc32(body).to_bytes(4, "little")
 
 
 __all__ = [
