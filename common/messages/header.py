@@ -47,16 +47,15 @@ class Header(msgspec.Struct, omit_defaults=True):
         Origins are merged (newest stamp per stream); the hop trace continues the newest input's
         trace, whose last hop is this service's open hop (added by the bus on receipt).
         """
-        if len(inputs) == 1 and type(inputs[0]) is cls:  # the common case: it runs on the 1 kHz path
-            # a copy made in C (msgspec's replace), not a new Header from Python: ~3x cheaper. Lists
-            # and the last hop are copied (the bus closes that hop on send); earlier hops are shared
-            # and never changed once closed.
+        if len(inputs) == 1:  # the common case, kept short: it runs on the 1 kHz path
             h = inputs[0]
-            hops = h.hops
-            return msgspec.structs.replace(
-                h, seq=0, stamp_ns=h.stamp_ns if stamp_ns is None else stamp_ns, origin=h.origin.copy(),
-                hops=[*hops[:-1], hops[-1].__copy__()] if hops else [],
-            )  # fmt: skip
+            hops = h.hops[:-1]
+            if h.hops:
+                last = h.hops[-1]
+                hops.append(Hop(last.service, last.recv_ns, last.send_ns))
+            return cls(
+                stamp_ns=h.stamp_ns if stamp_ns is None else stamp_ns, origin=list(h.origin), hops=hops
+            )
         if not inputs:
             raise ValueError("derived_from needs at least one input header")
         newest = max(inputs, key=lambda h: h.stamp_ns)
