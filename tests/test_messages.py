@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from common.messages import (
     BadMessage,
+    CorruptFrame,
     EmgBlock,
     Header,
     Hop,
@@ -15,6 +16,7 @@ from common.messages import (
     NDArray,
     Origin,
     encode,
+    frame,
     json_schema,
     unframe,
 )
@@ -93,3 +95,20 @@ def test_json_schema_is_a_top_level_object_for_foxglove(msg_type):
     assert schema["type"] == "object"
     assert "$ref" not in schema
     assert schema["properties"]["type"]["enum"] == [msg_type.__name__]
+
+
+def test_unframe_refuses_every_single_bit_flip_and_a_wrong_crc():
+    """The residue check (common/messages/__init__.py) against the CRC it stands for."""
+    body = msgspec.msgpack.encode(
+        EmgBlock(rate_hz=1e3, samples=NDArray.from_numpy(np.ones((3, 2), np.float32)))
+    )
+    payload = frame(body)
+    assert unframe(payload) == body
+    for i in range(len(payload) * 8):
+        damaged = bytearray(payload)
+        damaged[i // 8] ^= 1 << (i % 8)
+        with pytest.raises(CorruptFrame):
+            unframe(bytes(damaged))
+    for bad in (b"", b"\x00\x00\x00\x00", body + b"\x00\x00\x00\x00"):
+        with pytest.raises(CorruptFrame):
+            unframe(bad)
