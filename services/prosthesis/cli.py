@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from common.cli import CommandLine
+from common.errors import UserError
 from services.prosthesis.config import PREDICTORS
 
 
@@ -57,12 +58,27 @@ def summary_lines(summary: dict) -> list[str]:
     return lines
 
 
+def _choices(flag: str, text: str | None, known) -> list[str] | None:
+    """A comma-separated choice of names, each one of `known` (else exit 2 with one line)."""
+    if not text:
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise UserError(
+            f"{flag} {text!r}: unknown {', '.join(unknown) or 'empty'}; choose from {', '.join(known)}"
+        )
+    return names
+
+
 def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
     from services.prosthesis.config import PlantConfig
+    from services.prosthesis.control import MODES
     from services.prosthesis.evaluate import evaluate_prosthesis, plot_trials
+    from services.prosthesis.objects import OBJECTS
 
-    objects = args.objects.split(",") if args.objects else None
-    modes = args.modes.split(",") if args.modes else None
+    objects = _choices("--objects", args.objects, OBJECTS)
+    modes = _choices("--modes", args.modes, MODES)
     plant = PlantConfig.ideal() if args.ideal_plant else PlantConfig()
     if args.without:
         plant = plant.without(*args.without.split(","))
