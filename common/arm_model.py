@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from common.rotations import ry, zyx
+from common.rotations import axis_rotations, ry, zyx, zyx_many
 
 SEGMENTS = ("torso", "upper_arm", "forearm", "hand")
 N_JOINTS = 7
@@ -64,3 +64,11 @@ def segment_orientations(R_torso: np.ndarray, q: np.ndarray) -> dict[str, np.nda
     R_upper = R_torso @ shoulder(q)
     R_fore = R_upper @ elbow(q)
     return {"torso": R_torso, "upper_arm": R_upper, "forearm": R_fore, "hand": R_fore @ wrist(q)}
+
+
+def segment_orientations_many(R_torso: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """`segment_orientations` of n frames at once: (n, 4, 3, 3) in SEGMENTS order, the same
+    products in the same order (so the same bits) as one frame at a time."""
+    R_upper = R_torso @ zyx_many(q[:, 0], q[:, 1], q[:, 2])
+    R_fore = R_upper @ axis_rotations("y", q[:, 3])
+    return np.stack([R_torso, R_upper, R_fore, R_fore @ zyx_many(q[:, 4], q[:, 5], q[:, 6])], axis=1)

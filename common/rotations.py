@@ -29,6 +29,22 @@ def zyx(yaw: float, pitch: float, roll: float) -> np.ndarray:
     return rz(yaw) @ ry(pitch) @ rx(roll)
 
 
+def axis_rotations(axis: str, angles: np.ndarray) -> np.ndarray:
+    """rx, ry or rz ("x", "y", "z") of each of n angles: (n, 3, 3), entry for entry the same."""
+    angles = np.asarray(angles, dtype=float)
+    c, s = np.cos(angles), np.sin(angles)
+    i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]  # the plane it turns, y's the other way
+    out = np.zeros((len(angles), 3, 3))
+    out[:, 3 - i - j, 3 - i - j] = 1.0
+    out[:, i, i], out[:, i, j], out[:, j, i], out[:, j, j] = c, -s, s, c
+    return out
+
+
+def zyx_many(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """`zyx` of n angle triples: (n, 3, 3), one numpy pass."""
+    return axis_rotations("z", yaw) @ axis_rotations("y", pitch) @ axis_rotations("x", roll)
+
+
 def zyx_angles(R: np.ndarray) -> np.ndarray:
     """Inverse of `zyx`: (yaw, pitch, roll), pitch in [-π/2, π/2].
 
@@ -75,6 +91,31 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
         q[1 + k] = (m[k, i] + m[i, k]) / s
     q /= np.linalg.norm(q)
     return q if q[0] >= 0 else -q
+
+
+def matrix_to_quat_many(R: np.ndarray) -> np.ndarray:
+    """`matrix_to_quat` of each of (n, 3, 3) rotations: (n, 4), both of Shepperd's branches as
+    masks and the same arithmetic in the same order (the same bits, for the IMU stream)."""
+    m = np.asarray(R, dtype=float)
+    rows = np.arange(len(m))
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    q = np.empty((len(m), 4))
+    pos = tr > 0
+    s = 2.0 * np.sqrt(tr[pos] + 1.0)
+    q[pos, 0] = 0.25 * s
+    q[pos, 1] = (m[pos, 2, 1] - m[pos, 1, 2]) / s
+    q[pos, 2] = (m[pos, 0, 2] - m[pos, 2, 0]) / s
+    q[pos, 3] = (m[pos, 1, 0] - m[pos, 0, 1]) / s
+    r = rows[~pos]
+    i = np.argmax(m[r][:, [0, 1, 2], [0, 1, 2]], axis=1)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * np.sqrt(1.0 + m[r, i, i] - m[r, j, j] - m[r, k, k])
+    q[r, 0] = (m[r, k, j] - m[r, j, k]) / s
+    q[r, 1 + i] = 0.25 * s
+    q[r, 1 + j] = (m[r, j, i] + m[r, i, j]) / s
+    q[r, 1 + k] = (m[r, k, i] + m[r, i, k]) / s
+    q /= np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])[:, None]
+    return np.where(q[:, :1] >= 0, q, -q)
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:

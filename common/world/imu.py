@@ -46,25 +46,43 @@ class ImuArray:
         self, t_s: float, links: dict[str, np.ndarray]
     ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(orientation matrix, gyro rad/s in sensor frame, acc m/s² in sensor frame) per segment."""
+        measured, gyro, acc = self.measure_many(np.array([t_s]), np.stack([links[s] for s in SEGMENTS])[None])
+        return {seg: (measured[0, i], gyro[0, i], acc[0, i]) for i, seg in enumerate(SEGMENTS)}
+
+    def measure_many(self, t_s: np.ndarray, links: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """n consecutive frames at once (t_s (n,), links (n, segments, 3, 3) in SEGMENTS order):
+        orientations (n, segments, 3, 3), gyro and acc (n, segments, 3).
+
+        The same numbers as n calls of one frame: the draws come in the same order, the heading
+        walk accumulates frame after frame, and each frame's gyro differences against the last."""
         cfg = self.cfg
-        # per segment, in this order: heading walk (1), orientation noise (3), gyro (3), acc (3)
-        # (one draw for all: the same numbers as drawing them one segment at a time)
-        draws = self.rng.standard_normal((len(SEGMENTS), 10))
-        true_sensor = np.stack([links[s] for s in SEGMENTS]) @ self._mounts_t
-        self._walk += np.deg2rad(cfg.heading_walk_deg) * draws[:, 0]
-        heading = self._drift_rate * t_s + self._walk
+        n, n_seg = len(t_s), len(SEGMENTS)
+        # per frame and segment, in this order: heading walk (1), orientation noise (3), gyro (3), acc (3)
+        draws = self.rng.standard_normal((n, n_seg, 10))
+        true_sensor = links @ self._mounts_t
+        steps = np.deg2rad(cfg.heading_walk_deg) * draws[:, :, 0]
+        walk = np.cumsum(np.concatenate([self._walk[None], steps]), axis=0)[1:]  # sequential sums
+        heading = self._drift_rate * t_s[:, None] + walk
         c, s = np.cos(heading), np.sin(heading)
-        heading_rot = np.zeros((len(SEGMENTS), 3, 3))
-        heading_rot[:, 0, 0], heading_rot[:, 0, 1], heading_rot[:, 1, 0], heading_rot[:, 1, 1] = c, -s, s, c
-        heading_rot[:, 2, 2] = 1.0
-        noise = exp_so3_many(np.deg2rad(cfg.orientation_noise_deg) * draws[:, 1:4])
-        measured = heading_rot @ true_sensor @ noise
-        prev = true_sensor if self._prev is None else self._prev
-        gyro = (
-            log_so3_many(np.transpose(prev, (0, 2, 1)) @ true_sensor) * cfg.rate_hz
-            + self._bias
-            + cfg.gyro_noise_rad_s * draws[:, 4:7]
+        heading_rot = np.zeros((n, n_seg, 3, 3))
+        heading_rot[..., 0, 0], heading_rot[..., 0, 1], heading_rot[..., 1, 0], heading_rot[..., 1, 1] = (
+            c,
+            -s,
+            s,
+            c,
         )
-        self._prev = true_sensor
-        acc = np.transpose(true_sensor, (0, 2, 1)) @ GRAVITY + cfg.acc_noise_m_s2 * draws[:, 7:10]
-        return {seg: (measured[i], gyro[i], acc[i]) for i, seg in enumerate(SEGMENTS)}
+        heading_rot[..., 2, 2] = 1.0
+        noise = exp_so3_many(np.deg2rad(cfg.orientation_noise_deg) * draws[:, :, 1:4].reshape(-1, 3))
+        measured = heading_rot @ true_sensor @ noise.reshape(n, n_seg, 3, 3)
+        first = true_sensor[0] if self._prev is None else self._prev
+        prev = np.concatenate([first[None], true_sensor[:-1]])
+        turn = np.transpose(prev, (0, 1, 3, 2)) @ true_sensor
+        gyro = (
+            log_so3_many(turn.reshape(-1, 3, 3)).reshape(n, n_seg, 3) * cfg.rate_hz
+            + self._bias
+            + cfg.gyro_noise_rad_s * draws[:, :, 4:7]
+        )
+        self._walk = walk[-1].copy()
+        self._prev = true_sensor[-1]
+        acc = np.transpose(true_sensor, (0, 1, 3, 2)) @ GRAVITY + cfg.acc_noise_m_s2 * draws[:, :, 7:10]
+        return measured, gyro, acc

@@ -13,12 +13,12 @@ from typing import Literal
 import msgspec
 import numpy as np
 
-from common.arm_model import N_JOINTS, segment_orientations
-from common.rotations import rx, ry, rz
+from common.arm_model import N_JOINTS, SEGMENTS, segment_orientations_many
+from common.rotations import axis_rotations, matrix_to_quat_many, rz
 from common.world.closed_loop import ClosedLoopConfig, ClosedLoopScript
 from common.world.emg import EmgGenerator, EmgModelConfig
 from common.world.imu import ImuArray, ImuModelConfig
-from common.world.scenario import Scenario, Script, ScriptState, load_scenario
+from common.world.scenario import Scenario, Script, load_scenario
 
 HOLD_SLOPE_N_S = 0.3  # |dF/dt| below this (and F > 1 N) counts as holding a constant force
 
@@ -42,6 +42,7 @@ class ImuFrame:
     index: int  # IMU sample index
     t_s: float
     sensors: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]  # orientation, gyro, acc
+    quat_wxyz: np.ndarray  # (segments, 4) the orientations as an IMU reports them, SEGMENTS order
     q_true: np.ndarray  # (7,) human joint angles, rad
     gesture: str
     force_n: float
@@ -82,12 +83,8 @@ class SyntheticOperator:
         return self.imus.mounts
 
     def torso(self, t: float) -> np.ndarray:
-        sway = np.deg2rad(self.cfg.torso_sway_deg)
-        return (
-            rz(self._torso_yaw)
-            @ ry(sway * math.sin(0.2 * 2 * math.pi * t))
-            @ rx(0.5 * sway * math.sin(0.13 * 2 * math.pi * t))
-        )
+        """The torso's orientation at time t: a fixed heading and a slow sway."""
+        return self.torso_many(np.array([t]))[0]
 
     def advance(self, n: int) -> tuple[np.ndarray, list[ImuFrame]]:
         """The next n sEMG samples (n, C) and the IMU frames that fall within them."""
@@ -109,9 +106,7 @@ class SyntheticOperator:
         first = self.imu_index
         while self.imu_index / self.imu_rate_hz < t_end:
             self.imu_index += 1
-        ks = np.arange(first, self.imu_index)
-        states = script.evaluate(ks / self.imu_rate_hz) if len(ks) else None  # one call for all frames
-        frames = [self._imu_frame(int(k), states, j, activation, i0) for j, k in enumerate(ks)]
+        frames = self._imu_frames(np.arange(first, self.imu_index), activation, i0)
         return samples, frames
 
     def skip(self, n: int) -> None:
@@ -121,24 +116,51 @@ class SyntheticOperator:
         while self.imu_index / self.imu_rate_hz < self.emg_index / self.emg_rate_hz:
             self.imu_index += 1
 
-    def _imu_frame(self, k: int, states: ScriptState, row: int, activation: np.ndarray, i0: int) -> ImuFrame:
-        tk = k / self.imu_rate_hz
+    def torso_many(self, t_s: np.ndarray) -> np.ndarray:
+        """`torso` at each of n times: (n, 3, 3), the same products (and bits) as one at a time."""
+        sway = np.deg2rad(self.cfg.torso_sway_deg)
+        pitch = [sway * math.sin(0.2 * 2 * math.pi * t) for t in t_s.tolist()]
+        roll = [0.5 * sway * math.sin(0.13 * 2 * math.pi * t) for t in t_s.tolist()]
+        return rz(self._torso_yaw) @ axis_rotations("y", pitch) @ axis_rotations("x", roll)
+
+    def _imu_frames(self, ks: np.ndarray, activation: np.ndarray, i0: int) -> list[ImuFrame]:
+        """The IMU frames of sample indices ks, synthesised together: one script evaluation, one
+        pass of rotations and one of the IMU model for all of them (per-frame numpy calls on
+        3×3 arrays cost ~30 % of acquisition's CPU)."""
+        if not len(ks):
+            return []
+        t_s = ks / self.imu_rate_hz
+        states = self.script.evaluate(t_s)
         sigma = np.deg2rad(self.cfg.tremor_deg)
-        self._tremor += 0.3 * (sigma * self._tremor_rng.standard_normal(N_JOINTS) - self._tremor)
-        q = states.q[row] + self._tremor
-        links = segment_orientations(self.torso(tk), q)
-        phase = self.script.scenario.phases[int(states.phase_index[row])]
-        j = round(tk * self.emg_rate_hz) - i0
-        act = float(activation[min(max(j, 0), len(activation) - 1)])
-        return ImuFrame(
-            index=k,
-            t_s=tk,
-            sensors=self.imus.measure(tk, links),
-            q_true=q,
-            gesture=phase.gesture,
-            force_n=float(states.force_n[row]),
-            activation=act,
-            phase=phase.name,
-            onset_s=self.script.onset_s(tk),
-            fatigue=self.emg.fatigue,
-        )
+        kicks = self._tremor_rng.standard_normal((len(ks), N_JOINTS))
+        tremor = np.empty((len(ks), N_JOINTS))
+        for row, kick in enumerate(kicks):  # a first-order filter: each frame's from the last
+            self._tremor += 0.3 * (sigma * kick - self._tremor)
+            tremor[row] = self._tremor
+        q = states.q + tremor
+        measured, gyro, acc = self.imus.measure_many(t_s, segment_orientations_many(self.torso_many(t_s), q))
+        quats = matrix_to_quat_many(measured.reshape(-1, 3, 3)).reshape(len(ks), len(SEGMENTS), 4)
+        phases = self.script.scenario.phases
+        last = len(activation) - 1
+        frames = []
+        for row, (k, tk) in enumerate(zip(ks.tolist(), t_s.tolist(), strict=True)):
+            phase = phases[int(states.phase_index[row])]
+            j = round(tk * self.emg_rate_hz) - i0
+            frames.append(
+                ImuFrame(
+                    index=k,
+                    t_s=tk,
+                    sensors={
+                        seg: (measured[row, i], gyro[row, i], acc[row, i]) for i, seg in enumerate(SEGMENTS)
+                    },
+                    quat_wxyz=quats[row],
+                    q_true=q[row],
+                    gesture=phase.gesture,
+                    force_n=float(states.force_n[row]),
+                    activation=float(activation[min(max(j, 0), last)]),
+                    phase=phase.name,
+                    onset_s=self.script.onset_s(tk),
+                    fatigue=self.emg.fatigue,
+                )
+            )
+        return frames

@@ -29,7 +29,6 @@ from common.messages import (
     TrialTarget,
 )
 from common.playback import Player
-from common.rotations import matrix_to_quat
 from common.world.closed_loop import Goal
 from common.world.operator import SyntheticOperator
 from services.acquisition.blocks import Out, sanitize, stamp_of
@@ -65,6 +64,7 @@ class SyntheticSource:
         self._samples = np.zeros((0, self.op.n_channels), np.float32)
         self._frames: collections.deque = collections.deque()
         self._max_backlog = int(cfg.max_backlog_ms * self.fs / 1e3) if cfg.max_backlog_ms > 0 else 0
+        self._imu_streams = [streams.IMU.at(seg) for seg in SEGMENTS]
 
     def start(self, t0_ns: int) -> None:
         self.t0_ns = t0_ns
@@ -181,14 +181,14 @@ class SyntheticSource:
 
     def _imu(self, fr) -> Iterator[Out]:
         stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
-        for seg in SEGMENTS:
-            R, gyro, acc = fr.sensors[seg]
+        for seg, stream, quat in zip(SEGMENTS, self._imu_streams, fr.quat_wxyz, strict=True):
+            _, gyro, acc = fr.sensors[seg]
             yield (
-                streams.IMU.at(seg),
+                stream,
                 ImuSample(
                     header=Header(stamp_ns=stamp),
                     segment=seg,
-                    quat_wxyz=matrix_to_quat(R).tolist(),
+                    quat_wxyz=quat.tolist(),
                     gyro_rad_s=gyro.tolist(),
                     acc_m_s2=acc.tolist(),
                 ),
