@@ -84,7 +84,10 @@ def derived(key: str, msg: Message, log_time_ns: int) -> list[tuple[str, Channel
     rig, _ = keys.stream_of(key)
     if isinstance(msg, EmgBlock):
         samples = msg.samples.to_numpy().astype(np.float64)
-        rms = np.sqrt((samples**2).mean(axis=0)).round(6).tolist()
+        # what .mean(axis=0) computes (a sum row after row, then one division), without its
+        # Python wrapper: a third of this channel's cost on 5×8 blocks, the same bits
+        mean_square = np.add.reduce(samples * samples, axis=0) / samples.shape[0]
+        rms = np.sqrt(mean_square).round(6).tolist()
         return [
             (keys.key(rig, EMG_VIEW), _emg_schema(), msgspec.json.encode(EmgRms(msg.header.stamp_ns, rms)))
         ]

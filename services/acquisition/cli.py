@@ -1,4 +1,5 @@
-"""Acquisition's commands: `data import` (shared datasets into the interchange format)."""
+"""Acquisition's commands: `data import` (shared datasets into the interchange format) and
+`bench synthetic` (the synthetic operator's CPU per simulated second)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,21 @@ def register(cli: CommandLine) -> None:
         "--kind", help="grip-force-myo-fsr, gestures-3dc or arm-imu-s2s (default: the folder's name)"
     )
     p.set_defaults(func=cmd_data_import)
+    p = cli.bench.add_parser("synthetic", help="the synthetic operator's CPU per simulated second")
+    p.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per repeat")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_synthetic)
+
+
+def cmd_bench_synthetic(args: argparse.Namespace) -> int:
+    from services.acquisition.bench import main
+
+    if args.seconds <= 0 or args.repeats < 1:
+        raise UserError("--seconds must be > 0 and --repeats ≥ 1")
+    return main(
+        [f"--seconds={args.seconds}", f"--repeats={args.repeats}"] + (["--json"] if args.json else [])
+    )
 
 
 def cmd_data_import(args: argparse.Namespace) -> int:

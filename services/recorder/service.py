@@ -73,28 +73,36 @@ class RecorderService(Service[RecorderConfig]):
         self._queue.append((str(sample.key_expr), sample.payload.to_bytes(), now_ns()))
 
     def _write_pending(self) -> None:
-        counters = self.bus.counters
-        while self._queue:
-            key, payload, recv_ns = self._queue.popleft()
-            counters.add("received")
-            try:
-                msg = any_decoder.decode(unframe(payload))
-            except CorruptFrame as e:
-                self.bus.reject("integrity", key, e)
-                continue
-            except (msgspec.DecodeError, msgspec.ValidationError) as e:
-                self.bus.reject("decode", key, e)
-                continue
-            h = msg.header
-            # publish time: the source stamp on our clock (through its offset; until one is
-            # known, the receive time), so a viewer's timeline is right across hosts
-            source = self.bus.clocks.get(h.hops[0].service) if h.hops else None
-            stamp = h.stamp_ns - source.offset_at(recv_ns) if source is not None else recv_ns
-            self.writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, stamp, h.seq)
-            counters.add("written")
-            if self.config.viewer_channels:
-                for topic, schema, data in viewer.derived(key, msg, recv_ns + self.writer.wall_offset_ns):
-                    self.writer.write_derived(topic, schema, data, recv_ns)
+        counters, writer, clock_of = self.bus.counters, self.writer, self.bus.clocks.get
+        decode, with_views = any_decoder.decode, self.config.viewer_channels
+        received = written = 0
+        try:
+            while self._queue:
+                key, payload, recv_ns = self._queue.popleft()
+                received += 1
+                try:
+                    msg = decode(unframe(payload))
+                except CorruptFrame as e:
+                    self.bus.reject("integrity", key, e)
+                    continue
+                except (msgspec.DecodeError, msgspec.ValidationError) as e:
+                    self.bus.reject("decode", key, e)
+                    continue
+                h = msg.header
+                # publish time: the source stamp on our clock (through its offset; until one is
+                # known, the receive time), so a viewer's timeline is right across hosts
+                source = clock_of(h.hops[0].service) if h.hops else None
+                stamp = h.stamp_ns - source.offset_at(recv_ns) if source is not None else recv_ns
+                writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, stamp, h.seq)
+                written += 1
+                if with_views:
+                    for topic, schema, data in viewer.derived(key, msg, recv_ns + writer.wall_offset_ns):
+                        writer.write_derived(topic, schema, data, recv_ns)
+        finally:  # counted once per batch, not twice per message
+            if received:
+                counters.add("received", received)
+            if written:
+                counters.add("written", written)
 
     def step(self, now: int) -> None:
         self._write_pending()
