@@ -95,35 +95,40 @@ def gesture_vector(mav: np.ndarray, wl: np.ndarray | None = None) -> np.ndarray:
 
 
 class FeatureStream:
-    """One block in → per-sample features, all causal."""
+    """One block in → per-sample features, all causal.
+
+    Features over the same window share one MovingAverage, their inputs side by side (rectified
+    signal | its |Δx| over the classifier's windows, rectified signal | its L2 norm over the force
+    window): cumsum works column by column, so each column is the same to the bit as on its own,
+    for half the numpy calls (the moving averages were ~15 % of the hand tracker's CPU)."""
 
     def __init__(self, rate_hz: float, n_channels: int, mav_s: float = 0.05, envelope_s: float = 0.25,
                  fast_mav_s: float | None = None, with_wl: bool = False) -> None:  # fmt: skip
         self.rate_hz = rate_hz
         self.n_channels = n_channels
         self.bandpass = BandPass(rate_hz, n_channels)
-        window = (samples_for(mav_s, rate_hz), samples_for(fast_mav_s, rate_hz) if fast_mav_s else None)
-        self.mav = MovingAverage(window[0], n_channels)
-        self.mav_fast = MovingAverage(window[1], n_channels) if fast_mav_s else None
-        self.wl = MovingAverage(window[0], n_channels) if with_wl else None
-        self.wl_fast = MovingAverage(window[1], n_channels) if with_wl and fast_mav_s else None
+        self.with_wl = with_wl
+        width = 2 * n_channels if with_wl else n_channels  # MAV, then WL
+        self.classifier_window = MovingAverage(samples_for(mav_s, rate_hz), width)
+        self.fast_window = MovingAverage(samples_for(fast_mav_s, rate_hz), width) if fast_mav_s else None
+        self.force_window = MovingAverage(samples_for(envelope_s, rate_hz), n_channels + 1)  # MAV, then L2
         self._last = np.zeros(n_channels)  # the previous band-passed sample: |Δx| across blocks
-        self.envelope = MovingAverage(samples_for(envelope_s, rate_hz), 1)
-        self.mav_force = MovingAverage(samples_for(envelope_s, rate_hz), n_channels)
 
     def __call__(self, block: np.ndarray) -> Features:
         y = self.bandpass(block)
         rect = np.abs(y)
-        fast = self.mav_fast(rect) if self.mav_fast is not None else None
-        wl = wl_fast = None
-        if self.wl is not None and len(y):
+        c = self.n_channels
+        short_in = rect
+        if self.with_wl:
             step = np.abs(np.diff(y, axis=0, prepend=self._last[None, :]))
             self._last = y[-1].copy()
-            wl = self.wl(step)
-            wl_fast = self.wl_fast(step) if self.wl_fast is not None else None
+            short_in = np.concatenate([rect, step], axis=1)
+        short = self.classifier_window(short_in)
+        fast = self.fast_window(short_in) if self.fast_window is not None else None
+        force = self.force_window(np.concatenate([rect, np.linalg.norm(y, axis=1)[:, None]], axis=1))
         return Features(
-            self.mav(rect), self.envelope(np.linalg.norm(y, axis=1))[:, 0], self.mav_force(rect), fast,
-            wl, wl_fast,
+            short[:, :c], force[:, c], force[:, :c], None if fast is None else fast[:, :c],
+            short[:, c:] if self.with_wl else None, fast[:, c:] if self.with_wl and fast is not None else None,
         )  # fmt: skip
 
 
