@@ -228,6 +228,19 @@ def add_bench_commands(bench) -> None:
     p.add_argument("--n", type=int, default=4000)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: (print(json.dumps(bench_hand(a), indent=2)), 0)[1])
+    p = bench.add_parser("features", help="the live feature path's CPU per 5-sample sEMG block")
+    p.add_argument("--blocks", type=int, default=4000)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_features)
+
+
+def cmd_bench_features(args: argparse.Namespace) -> int:
+    from services.hand_tracker.bench_features import main
+
+    if args.blocks < 1 or args.repeats < 1:
+        raise UserError("--blocks and --repeats must be ≥ 1")
+    return main([f"--blocks={args.blocks}", f"--repeats={args.repeats}"] + (["--json"] if args.json else []))
 
 
 def add_eval_commands(ev) -> None:
