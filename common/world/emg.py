@@ -85,13 +85,14 @@ class EmgGenerator:
         self._envelope = SosFilter(np.array([[self._alpha, 0.0, 0.0, 1.0, self._alpha - 1.0, 0.0]]), 4)
         self.fatigue = 1.0
 
-    def target_activation(self, gesture: str, force_n: float) -> float:
+    def target_activations(self, gesture: str, force_n: np.ndarray) -> np.ndarray:
+        """The activation each force of one gesture needs (open and rest: fixed levels)."""
         if gesture == "open":
-            return self.cfg.open_activation
+            return np.full(len(force_n), self.cfg.open_activation)
         if gesture == "rest":
-            return 0.0
-        a = float(activation_for_force(np.array([force_n]), gesture, self.cfg.log_beta)[0])
-        return max(a, self.cfg.grasp_shape_activation)
+            return np.zeros(len(force_n))
+        a = activation_for_force(force_n, gesture, self.cfg.log_beta)
+        return np.maximum(a, self.cfg.grasp_shape_activation)
 
     def generate(
         self, first_index: int, gestures: list[str], lead_force_n: np.ndarray, holding: np.ndarray
@@ -105,8 +106,10 @@ class EmgGenerator:
         n = len(gestures)
         dt = 1.0 / cfg.rate_hz
         target = np.zeros((n, 4))
-        for i, g in enumerate(gestures):
-            target[i, GESTURE_INDEX[g]] = self.target_activation(g, lead_force_n[i])
+        column = np.fromiter((GESTURE_INDEX[g] for g in gestures), dtype=np.intp, count=n)
+        for g in set(gestures):  # one gesture's samples at a time
+            rows = np.flatnonzero(column == GESTURE_INDEX[g])
+            target[rows, GESTURE_INDEX[g]] = self.target_activations(g, np.asarray(lead_force_n)[rows])
         env = self._envelope(target)  # first-order activation dynamics, state carried across blocks
         fatigue = np.empty(n)
         f = self.fatigue
