@@ -65,12 +65,8 @@ class ImuArray:
         heading = self._drift_rate * t_s[:, None] + walk
         c, s = np.cos(heading), np.sin(heading)
         heading_rot = np.zeros((n, n_seg, 3, 3))
-        heading_rot[..., 0, 0], heading_rot[..., 0, 1], heading_rot[..., 1, 0], heading_rot[..., 1, 1] = (
-            c,
-            -s,
-            s,
-            c,
-        )
+        heading_rot[..., 0, 0], heading_rot[..., 0, 1] = c, -s
+        heading_rot[..., 1, 0], heading_rot[..., 1, 1] = s, c
         heading_rot[..., 2, 2] = 1.0
         noise = exp_so3_many(np.deg2rad(cfg.orientation_noise_deg) * draws[:, :, 1:4].reshape(-1, 3))
         measured = heading_rot @ true_sensor @ noise.reshape(n, n_seg, 3, 3)
