@@ -14,6 +14,7 @@ from common import streams
 from common.cli import CommandLine
 from common.dataset import list_recordings, load_recording
 from common.errors import UserError
+from services.hand_tracker.augment import DEFAULT_AUGMENTATION, NO_AUGMENTATION, Augmentation
 from services.hand_tracker.features import GESTURE_FEATURE_SETS
 from services.hand_tracker.training import DECISION_WINDOW_S, DEFAULT_GESTURE_FEATURES, HIDDEN_PER_CLASS
 
@@ -35,7 +36,7 @@ def train_gesture(args: argparse.Namespace) -> dict:
     else:
         session = synthetic_session(seed=args.seed, n_channels=args.channels)
     model = fit_gesture(session, window_s=args.window_ms / 1e3, hidden_per_class=args.hidden_per_class,
-                        seed=args.seed, features=args.features)  # fmt: skip
+                        seed=args.seed, features=args.features, augmentation=_augmentation(args))  # fmt: skip
     path = model.save(args.out)
     return {
         "model": str(path),
@@ -159,6 +160,20 @@ def eval_gesture(args: argparse.Namespace) -> dict:
         features=args.features,
         hidden_per_class=args.hidden_per_class,
         adaptive_window=not args.fixed_window,
+        augmentation=_augmentation(args),
+        classes=args.classes.split(",") if args.classes else None,
+    )
+
+
+def _augmentation(args: argparse.Namespace) -> Augmentation:
+    return NO_AUGMENTATION if args.no_augment else DEFAULT_AUGMENTATION
+
+
+def _add_augment_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-augment",
+        action="store_true",
+        help="train on the rows alone, without the gain / electrode-shift copies (the model before 2026-12-18, late)",
     )
 
 
@@ -201,6 +216,7 @@ def add_commands(sub) -> None:
     p.add_argument("--hidden-per-class", type=int, default=HIDDEN_PER_CLASS, help="ELM RBF units per class")
     p.add_argument("--channels", type=int, default=8)
     p.add_argument("--seed", type=int, default=1)
+    _add_augment_option(p)
     p.add_argument("--out", default="runs/models/gesture.json")
     p.set_defaults(func=lambda a: (print(json.dumps(train_gesture(a), indent=2)), 0)[1])
     p = train.add_parser(
@@ -275,6 +291,11 @@ def add_eval_commands(ev) -> None:
         "--fixed-window",
         action="store_true",
         help="decide on the window only, never the half-length one while the pattern changes (the decoder before 2026-12-18)",
+    )
+    _add_augment_option(p)
+    p.add_argument(
+        "--classes",
+        help="comma-separated labels to score, e.g. rest,power,open,pinch (the live decoder's classes); default all",
     )
     p.add_argument("--out", default="runs/eval/gesture.json")
     p.add_argument("--json", action="store_true")

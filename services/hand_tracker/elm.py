@@ -57,6 +57,7 @@ class ExtremeLearningMachine:
             "classes": self.classes,
             "hidden_per_class": self.hidden_per_class,
             "seed": self.seed,
+            "ridge": self.ridge,
             "mean": self.mean.tolist(),
             "scale": self.scale.tolist(),
             "centres": self.centres.tolist(),
@@ -66,7 +67,7 @@ class ExtremeLearningMachine:
 
     @classmethod
     def from_dict(cls, d: dict) -> ExtremeLearningMachine:
-        m = cls(d["hidden_per_class"], d["seed"])
+        m = cls(d["hidden_per_class"], d["seed"], d.get("ridge", 1e-3))  # files before "ridge": 1e-3
         m.classes = list(d["classes"])
         m.mean, m.scale = np.array(d["mean"]), np.array(d["scale"])
         m.centres, m.width, m.beta = np.array(d["centres"]), float(d["width"]), np.array(d["beta"])

@@ -20,6 +20,7 @@ import numpy as np
 
 from common.dataset import Recording, list_recordings, load_recording
 from common.errors import UserError
+from services.hand_tracker.augment import DEFAULT_AUGMENTATION, NO_AUGMENTATION, Augmentation, augmented
 from services.hand_tracker.calibration import calibration_scale, normalised_force
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import GESTURE_FEATURE_SETS, features_of, gesture_rows, hudgins_td
@@ -288,10 +289,20 @@ def _rep_number(r: Recording) -> float:
 def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 0.01,
                      hidden_per_class: int = HIDDEN_PER_CLASS, vote: int = 5, stable: int = 5, seed: int = 0,
                      train_fraction: float | None = None, features: str = DEFAULT_GESTURE_FEATURES,
-                     adaptive_window: bool = True) -> dict:  # fmt: skip
+                     adaptive_window: bool = True, augmentation: Augmentation = DEFAULT_AUGMENTATION,
+                     classes: list[str] | None = None) -> dict:  # fmt: skip
     """As the decoder decides: each row reads the window, or the fast one while the pattern changes
-    (onset.py: the change threshold from the training trials only)."""
+    (onset.py: the change threshold from the training trials only). The training rows get the
+    decoder's gain / shift copies (augment.py; log feature sets only: Hudgins' ZC and SSC are
+    counts). `classes`: only the trials of these labels (the live decoder's four, say)."""
     recs = [load_recording(p) for p in list_recordings(folder)]
+    if classes is not None:
+        missing = sorted(set(classes) - {r.label for r in recs})
+        if missing:
+            raise UserError(f"{folder}: no trials labelled {', '.join(missing)} (--classes)")
+        recs = [r for r in recs if r.label in classes]
+    if features == "td":
+        augmentation = NO_AUGMENTATION
     groups = gesture_splits(recs, train_fraction)
     adaptive = adaptive_window
     per_group = {}
@@ -303,7 +314,10 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
             X.append(f)
             F.append(gesture_windows(r, window_s, hop_s, features, fast=True)[0] if adaptive else f)
             y += [r.label] * len(f)
-        model = ExtremeLearningMachine(hidden_per_class, seed).fit(np.concatenate(X), y)
+        n_channels = sets["train"][0].emg.shape[1]
+        model = ExtremeLearningMachine(hidden_per_class, seed).fit(
+            *augmented(np.concatenate(X), np.array(y), n_channels, augmentation)
+        )
         change = fit_change_threshold(np.concatenate(X), np.concatenate(F), model.scale) if adaptive else None
         true, pred = [], []
         for r in sets["test"]:
@@ -332,6 +346,7 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
         "fast_window_ms": FAST_FRACTION * window_s * 1e3 if adaptive else None,
         "hop_ms": hop_s * 1e3,
         "hidden_per_class": hidden_per_class,
+        "augmentation": augmentation.to_dict(),
         "vote": vote,
         "classes": classes,
         "balanced_accuracy": balanced_accuracy(all_true, all_pred, classes),

@@ -3,7 +3,8 @@
 gesture: JSON {"kind": "gesture", "version", "n_channels", "rate_hz", "window_s", "elm": {...},
 "rest_threshold", "fast_window_s", "change_threshold", "features"} (fast window and threshold:
 onset.py; a file without them decides on the one window, as before; "features": the feature set
-of features.gesture_vector, "mav" where absent). force: JSON {"kind": "force", "version", "n_channels", "per_grasp": {grasp:
+of features.gesture_vector, "mav" where absent; "augmentation": augment.Augmentation's settings,
+none where absent). force: JSON {"kind": "force", "version", "n_channels", "per_grasp": {grasp:
 estimator params}} or a TCN `.npz` (see tcn.py). A missing, corrupt or mismatched file is a
 clear error at start, naming the file and what to do.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import UserError
+from services.hand_tracker.augment import NO_AUGMENTATION, Augmentation
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import GESTURE_FEATURE_SETS
 from services.hand_tracker.force import CompensatedLog, ForceEstimator, Logarithmic, Polynomial, Ridge
@@ -67,11 +69,13 @@ def check_channels(path: Path, kind: str, trained: int, stream: int | None) -> N
 class GestureModel:
     def __init__(self, elm: ExtremeLearningMachine, n_channels: int, rate_hz: float, window_s: float,
                  rest_threshold: float, fast_window_s: float | None = None,
-                 change_threshold: float = math.inf, features: str = "mav") -> None:  # fmt: skip
+                 change_threshold: float = math.inf, features: str = "mav",
+                 augmentation: Augmentation = NO_AUGMENTATION) -> None:  # fmt: skip
         if features not in GESTURE_FEATURE_SETS:
             raise ValueError(f"unknown gesture feature set {features!r}")
         self.elm, self.n_channels, self.rate_hz = elm, n_channels, rate_hz
         self.features = features
+        self.augmentation = augmentation  # how the training rows were augmented (a record only)
         self.window_s, self.rest_threshold = window_s, rest_threshold
         # the shorter window read while the pattern changes, and the distance that says so (onset.py)
         self.fast_window_s, self.change_threshold = fast_window_s, change_threshold
@@ -84,7 +88,7 @@ class GestureModel:
             "window_s": self.window_s, "rest_threshold": self.rest_threshold, "elm": self.elm.to_dict(),
             "fast_window_s": self.fast_window_s,
             "change_threshold": None if math.isinf(self.change_threshold) else self.change_threshold,
-            "features": self.features,
+            "features": self.features, "augmentation": self.augmentation.to_dict(),
         }))  # fmt: skip
         return p
 
@@ -96,7 +100,7 @@ class GestureModel:
         m = _construct(p, "gesture", lambda: cls(ExtremeLearningMachine.from_dict(d["elm"]), int(d["n_channels"]),
                        float(d["rate_hz"]), float(d["window_s"]), float(d["rest_threshold"]),
                        d.get("fast_window_s"), math.inf if change is None else float(change),
-                       str(d.get("features", "mav"))))  # fmt: skip
+                       str(d.get("features", "mav")), Augmentation.from_dict(d.get("augmentation"))))  # fmt: skip
         check_channels(p, "gesture", m.n_channels, n_channels)
         return m
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.hand_tracker.augment import DEFAULT_AUGMENTATION, Augmentation, augmented
 from services.hand_tracker.elm import ExtremeLearningMachine
 from services.hand_tracker.features import features_of, gesture_rows
 from services.hand_tracker.force import CompensatedLog
@@ -92,7 +93,9 @@ DECISION_WINDOW_S = 0.03
 
 
 def fit_gesture(s: Session, window_s: float = DECISION_WINDOW_S, hop_s: float = 0.01, hidden_per_class: int = HIDDEN_PER_CLASS,
-                seed: int = 0, features: str = DEFAULT_GESTURE_FEATURES) -> GestureModel:  # fmt: skip
+                seed: int = 0, features: str = DEFAULT_GESTURE_FEATURES,
+                augmentation: Augmentation = DEFAULT_AUGMENTATION) -> GestureModel:  # fmt: skip
+    """The ELM on the settled rows of a cued session, with gain / shift copies (augment.py)."""
     fast_s = FAST_FRACTION * window_s
     f = features_of(s.emg.astype(np.float64), s.rate_hz, mav_s=window_s, fast_mav_s=fast_s,
                     with_wl=features == "mav_wl")  # fmt: skip
@@ -100,7 +103,7 @@ def fit_gesture(s: Session, window_s: float = DECISION_WINDOW_S, hop_s: float = 
     idx = idx[s.settled[idx]]
     X = gesture_rows(f, features)[idx]
     y = s.labels[idx]
-    elm = ExtremeLearningMachine(hidden_per_class, seed).fit(X, y)
+    elm = ExtremeLearningMachine(hidden_per_class, seed).fit(*augmented(X, y, s.emg.shape[1], augmentation))
     change = fit_change_threshold(X, gesture_rows(f, features, fast=True)[idx], elm.scale)
     activity = f.mav[idx].sum(axis=1)
     rest, active = activity[y == "rest"], activity[y != "rest"]
@@ -112,7 +115,9 @@ def fit_gesture(s: Session, window_s: float = DECISION_WINDOW_S, hop_s: float = 
         threshold = 0.0
     else:
         threshold = float(np.sqrt(np.percentile(rest, 99) * np.percentile(active, 2)))
-    return GestureModel(elm, s.emg.shape[1], s.rate_hz, window_s, threshold, fast_s, change, features)
+    return GestureModel(
+        elm, s.emg.shape[1], s.rate_hz, window_s, threshold, fast_s, change, features, augmentation
+    )
 
 
 def fit_force(s: Session) -> ForceModel:
