@@ -17,8 +17,18 @@ only show through the robot's physics. This one first plays its scenario's calib
   which Fitts' law follows rather than being built in). A correction is planned once the view has
   settled (seen speed below `settle_speed_rad_s`) or after `max_wait_s`, never sooner than
   `min_interval_s` after the previous sub-movement ended.
-- **Grip**: on a grasp target the effort starts at the target force and is regulated from the
-  seen grasp force (integral action, `grip_gain_per_s`), within [0, 2 × target].
+- **Grip**: on a grasp target the effort starts at the target force and is corrected from the
+  seen grasp force the way a reach is: in discrete steps that wait for their effect. A step is
+  judged on the mean force seen over `grip_view_s` (a chattering contact reads noisy), only once
+  the previous change of effort has had time to show through the whole loop (its ramp, the
+  robot's and the decoder's lag, `grip_settle_s`, and the perception delay), and moves the effort
+  by `grip_correct_fraction` of the seen error when that error exceeds `grip_deadband`. The
+  effort stays within ±`grip_max_offset` of the target (anti-windup), and the regulation
+  starts only once the grasp is seen (force ≥ `grip_contact_fraction` × target). So each step
+  sees the last one's full effect: the error shrinks by (1 − fraction × loop gain) per step,
+  which converges for any loop gain below 2 / fraction, and a loop that disagrees (a slipping
+  object, a decoder that reads low) costs at most the bound. An integral controller on the
+  delayed view wound up during the force ramp and, in one live run, drove the grip to 40 N.
 
 What it does is planned ahead of the samples it synthesises (decisions act `motor_delay_s`
 later, more than the sEMG model's electromechanical lead plus one synthesis chunk), so it
@@ -59,16 +69,23 @@ class ClosedLoopConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
     min_interval_s: float = 0.15  # end of a sub-movement → earliest next decision
     max_wait_s: float = 0.8  # correct anyway after waiting this long for the view to settle
     correct_fraction: float = 0.5  # correct when a seen error exceeds this fraction of the tolerance
-    grip_gain_per_s: float = 0.8  # grip effort += gain × (target − seen force) × dt
+    # grip regulation (see the module doc): discrete, waited-for, bounded corrections
+    grip_correct_fraction: float = 0.5  # of the seen force error, per correction
+    grip_deadband: float = 0.08  # no correction within this fraction of the target force
+    grip_max_offset: float = 0.25  # effort within target × (1 ± this)
+    grip_settle_s: float = 0.4  # after a change's ramp: the robot's and the decoder's lag
+    grip_view_s: float = 0.25  # the seen force is averaged over this window
+    grip_contact_fraction: float = 0.3  # regulate once this fraction of the target is seen
     gesture_force_n: float = 8.0  # force of a grasp gesture whose target names none
     home_posture_rad: list[float] = msgspec.field(
         default_factory=lambda: list(HOME_POSTURE_RAD)
     )  # the main job's reach
     home_move_s: float = 1.5
-    # "targets": after calibration, go home and follow an online test's targets (protocol/target);
     # "scenario": the main job: each phase of the scenario is a target it is cued at the phase's
-    # start (posture, gesture, force), reached with the phase's move_s and corrected from what it sees
-    follow: Literal["targets", "scenario"] = "targets"
+    # start (posture, gesture, force), reached with the phase's move_s and corrected from what it
+    # sees; "targets": after calibration, go home and follow an online test's targets
+    # (protocol/target; `myolink eval` sets it)
+    follow: Literal["targets", "scenario"] = "scenario"
     scenario_tolerance_rad: float = 0.05  # "scenario": how close it wants the robot to each posture
 
 
@@ -148,7 +165,7 @@ class ClosedLoopScript:
         self.goal: Goal | None = None
         self._acted_trial: int | None = None
         self._effort_n = 0.0
-        self._last_update_s: float | None = None
+        self._effort_changed_s = -np.inf  # when the last change of effort was planned to start
         self._phase_move_s = 0.0
         self.submovements = 0
         start = (
@@ -220,11 +237,17 @@ class ClosedLoopScript:
             goal.shown_s = t_s
             self.goal = goal
 
+    def _looks(self) -> tuple[Seen, ...]:
+        """The looks so far, copied in one step: `see` runs on the bus's thread, and a deque
+        iterated in Python while another thread appends raises (it ended acquisition twice in
+        one live run)."""
+        return tuple(self._seen)
+
     def _view(self, now_s: float) -> Seen | None:
         """The newest look older than the perception delay, with the reading's noise."""
         t_view = now_s - self.cfg.perception_delay_s
         best = None
-        for s in reversed(self._seen):
+        for s in reversed(self._looks()):
             if s.t_s <= t_view:
                 best = s
                 break
@@ -237,8 +260,6 @@ class ClosedLoopScript:
     def update(self, now_s: float) -> None:
         """Decide with what is seen at now_s; what is decided starts motor_delay_s later."""
         cfg = self.cfg
-        dt = 0.0 if self._last_update_s is None else max(now_s - self._last_update_s, 0.0)
-        self._last_update_s = now_s
         if now_s < self.ready_s:
             return
         if self._cues is not None:
@@ -253,6 +274,7 @@ class ClosedLoopScript:
             self._acted_trial = goal.trial
             force = goal.force_n or (cfg.gesture_force_n if goal.gesture in ("power", "pinch") else 0.0)
             self._effort_n = force
+            self._effort_changed_s = act_s
             self._set_gesture(act_s, goal.gesture, force, self._phase_of(goal.trial))
             view = self._view(now_s)
             if goal.mask.any():
@@ -265,7 +287,7 @@ class ClosedLoopScript:
         view = self._view(now_s)
         if view is None:
             return
-        self._regulate_grip(act_s, goal, view, dt)
+        self._regulate_grip(now_s, act_s, goal)
         if not goal.mask.any():
             return
         last = self.plan.segments[-1]
@@ -292,13 +314,33 @@ class ClosedLoopScript:
         self._own_goal = q1
         self.submovements += 1
 
-    def _regulate_grip(self, act_s: float, goal: Goal, view: Seen, dt: float) -> None:
-        if goal.gesture not in ("power", "pinch") or goal.force_n <= 0 or view.grasp_force_n <= 0:
+    def _seen_force(self, now_s: float) -> float | None:
+        """The mean grasp force seen over the last `grip_view_s` (perception delay included)."""
+        t_view = now_s - self.cfg.perception_delay_s
+        forces = [s.grasp_force_n for s in self._looks() if t_view - self.cfg.grip_view_s <= s.t_s <= t_view]
+        return float(np.mean(forces)) if forces else None
+
+    def _regulate_grip(self, now_s: float, act_s: float, goal: Goal) -> None:
+        """One waited-for, bounded grip correction (see the module doc)."""
+        cfg = self.cfg
+        if goal.gesture not in ("power", "pinch") or goal.force_n <= 0:
             return
-        e = goal.force_n - view.grasp_force_n
-        effort = float(np.clip(self._effort_n + self.cfg.grip_gain_per_s * e * dt, 0.0, 2 * goal.force_n))
+        # the last change has shown in what is seen: its ramp, the loop's lag and the eyes' delay
+        shown_s = self._effort_changed_s + FORCE_RAMP_S + cfg.grip_settle_s + cfg.perception_delay_s
+        if now_s < shown_s + cfg.grip_view_s:
+            return
+        seen = self._seen_force(now_s)
+        if seen is None or seen < cfg.grip_contact_fraction * goal.force_n:
+            return
+        error = goal.force_n - seen
+        if abs(error) <= cfg.grip_deadband * goal.force_n:
+            return
+        bound = cfg.grip_max_offset * goal.force_n
+        effort = float(np.clip(self._effort_n + cfg.grip_correct_fraction * error,
+                               goal.force_n - bound, goal.force_n + bound))  # fmt: skip
         if abs(effort - self._effort_n) > 0.05:
             self._effort_n = effort
+            self._effort_changed_s = act_s
             self._set_force(act_s, effort)
 
     def _set_gesture(self, t_s: float, gesture: str, force_n: float, phase: int | None = None) -> None:

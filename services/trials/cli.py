@@ -122,6 +122,7 @@ def up_argv(args: argparse.Namespace, run_dir: Path) -> list[str]:
         sets.append('acquisition.source="lsl"')
     else:
         sets.append(f'acquisition.synthetic.operator="{args.source}"')
+        sets.append('acquisition.synthetic.closed_loop.follow="targets"')  # the test's, not the scenario's
     argv = [sys.executable, "-m", "common.cli", "up", "--json", "--no-floor", "--duration", str(args.duration),
             "--services", args.services or SERVICES[args.task]]  # fmt: skip
     if args.no_progress:

@@ -12,6 +12,8 @@ DT = 0.01  # the robot's state arrives at 100 Hz
 
 
 def operator(seed: int = 0, **cfg) -> ClosedLoopScript:
+    """An operator following an online test's targets (as `myolink eval` runs it)."""
+    cfg.setdefault("follow", "targets")
     return ClosedLoopScript(
         ClosedLoopConfig(**cfg), load_scenario("reach_grasp_lift"), np.random.default_rng(seed)
     )
@@ -142,3 +144,46 @@ def test_following_the_scenario_it_names_what_it_does_by_the_scenarios_phases():
     # the scenario's phase at each time, as late as the operator's reaction and motor delay
     lag = op.cfg.reaction_time_s + op.cfg.motor_delay_s + 0.05
     assert names == [scenario.phases[script.phase_at(x - lag)].name for x in t]
+
+
+def grip_loop(
+    op: ClosedLoopScript, loop_gain: float, lag_s: float = 0.35, force_n: float = 12.0, seconds: float = 20.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A grasp target; the robot's measured force is `loop_gain` × the operator's effort `lag_s`
+    late (the decoder, the hand's force loop) through a 0.15 s first-order lag, seen at 100 Hz.
+    Returns the operator's effort and the measured force over the run."""
+    t0 = op.calibrated_s + op.cfg.home_move_s + 0.5
+    op.show(t0, Goal(0, np.zeros(7), np.zeros(7, bool), np.zeros(7), "power", force_n, t0))
+    q, still = op.q_at(t0).tolist(), [0.0] * 7
+    t = t0 + DT * np.arange(int(seconds / DT))
+    measured, forces = 0.0, []
+    for k in range(0, len(t), 5):  # it decides every 50 ms; what it decides acts 100 ms on
+        op.update(t[k])
+        drives = loop_gain * op.force_at(t[k : k + 5] - lag_s)
+        for tk, drive in zip(t[k : k + 5], drives, strict=True):
+            measured += (drive - measured) * DT / 0.15
+            op.see(tk, q, still, measured)
+            forces.append(measured)
+    return op.force_at(t), np.array(forces)
+
+
+def test_grip_regulation_settles_and_stays_bounded_whatever_the_loop_gain():
+    for gain in (0.6, 1.0, 3.0):  # a decoder or hand that reads low, right, far too high
+        efforts, forces = grip_loop(operator(5), gain, seconds=15.0)
+        assert efforts.max() <= 12.0 * 1.25 + 1e-6 and efforts[500:].min() >= 12.0 * 0.75 - 1e-6
+        late = forces[-500:]  # the last 5 s: settled, not oscillating
+        assert late.max() - late.min() < 0.1 * 12.0
+        if 0.8 <= gain <= 1.25:  # within the bound's reach: on target, within the deadband
+            assert abs(late.mean() - 12.0) <= 0.08 * 12.0 + 0.3
+
+
+def test_grip_regulation_waits_for_its_last_correction_to_show():
+    op = operator(6)
+    efforts, _ = grip_loop(op, 0.7, seconds=8.0)
+    changes = np.flatnonzero(np.abs(np.diff(efforts)) > 1e-9)
+    starts = changes[np.r_[True, np.diff(changes) > 1]] * DT  # each change's ramp begins
+    gaps = np.diff(starts)
+    cfg = op.cfg
+    assert len(gaps) >= 2  # it did correct
+    # a correction is judged only after the last one's ramp, the loop's lag and the eyes' delay
+    assert gaps.min() >= 0.5 + cfg.grip_settle_s + cfg.perception_delay_s + cfg.grip_view_s - 0.02
