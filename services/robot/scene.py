@@ -71,6 +71,96 @@ def objects_xml(objects: list[GraspObject]) -> str:
     return "".join(parts)
 
 
-def build_scene():
+@dataclass(frozen=True)
+class BoxAndBlocks:
+    """The Box and Block Test's box (Mathiowetz et al. 1985: 53.7 × 25.4 × 8.5 cm, a 15.2 cm
+    partition across its middle, 2.5 cm wooden blocks), on the table where the pinch reach puts
+    the hand: its long side along y, the start compartment on +y (around the pinch cube's mark),
+    the far one on −y. Fewer blocks than the test's 150, one layer: each free body costs the
+    1 kHz physics step, and a person rarely moves more than ~80 in the minute."""
+
+    centre_xy: tuple[float, float] = (0.62, 0.22)
+    length_m: float = 0.537  # along y, both compartments
+    width_m: float = 0.254  # along x
+    wall_height_m: float = 0.085
+    partition_height_m: float = 0.152
+    wall_m: float = 0.01  # wall and partition thickness
+    cube_half_m: float = 0.0125
+    cube_mass_kg: float = 0.01
+    rows: int = 3  # rows × rows blocks in a grid in the start compartment
+    spacing_m: float = 0.045
+
+    @property
+    def table_top_m(self) -> float:
+        return 0.70
+
+    def far_side(self, pos: np.ndarray) -> bool:
+        """Inside the far compartment (past the partition, within the walls, below their top)."""
+        cx, cy = self.centre_xy
+        x, y, z = pos
+        return bool(abs(x - cx) < self.width_m / 2 and cy - self.length_m / 2 < y < cy - self.wall_m / 2
+                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
+
+    def start_side(self, pos: np.ndarray) -> bool:
+        cx, cy = self.centre_xy
+        x, y, z = pos
+        return bool(abs(x - cx) < self.width_m / 2 and cy + self.wall_m / 2 < y < cy + self.length_m / 2
+                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
+
+
+def box_and_blocks_objects(box: BoxAndBlocks) -> list[GraspObject]:
+    """The blocks in a grid in the start compartment, resting on the table. The first is named
+    "cube": the simulator feeds the weight of the object called that forward in a pinch."""
+    cx, cy = box.centre_xy
+    y0 = cy + box.length_m / 4  # the start compartment's centre
+    offsets = (np.arange(box.rows) - (box.rows - 1) / 2) * box.spacing_m
+    h = box.cube_half_m
+    grid = [(dx, dy) for dx in offsets for dy in offsets]
+    return [
+        GraspObject("cube" if k == 0 else f"block{k}", "box", (h, h, h), box.cube_mass_kg,
+                    np.array([cx + dx, y0 + dy, box.table_top_m + h]))
+        for k, (dx, dy) in enumerate(grid)
+    ]  # fmt: skip
+
+
+def box_and_blocks_xml(box: BoxAndBlocks, objects: list[GraspObject]) -> str:
+    """The table, the box's four walls and its partition (static), and the blocks (free)."""
+    cx, cy = box.centre_xy
+    top, t = box.table_top_m, box.wall_m / 2
+    half_l, half_w, wall_h = box.length_m / 2, box.width_m / 2, box.wall_height_m / 2
+    walls = [  # (name, centre x, y, half sizes x, y, z)
+        ("bbt_wall_px", cx + half_w, cy, t, half_l, wall_h),
+        ("bbt_wall_nx", cx - half_w, cy, t, half_l, wall_h),
+        ("bbt_wall_py", cx, cy + half_l, half_w, t, wall_h),
+        ("bbt_wall_ny", cx, cy - half_l, half_w, t, wall_h),
+        ("bbt_partition", cx, cy, half_w, t, box.partition_height_m / 2),
+    ]
+    parts = ['<geom name="table" type="box" pos="0.7 0 0.35" size="0.3 0.5 0.35" rgba=".55 .4 .3 1"/>']
+    parts += [
+        f'<geom name="{n}" type="box" pos="{x:.4f} {y:.4f} {top + hz:.4f}" size="{hx:.4f} {hy:.4f} {hz:.4f}" '
+        f'rgba=".6 .45 .3 1"/>'
+        for n, x, y, hx, hy, hz in walls
+    ]
+    for o in objects:
+        size = " ".join(f"{v:.4f}" for v in o.size)
+        parts.append(
+            f'<body name="{o.name}" pos="{o.centre[0]:.4f} {o.centre[1]:.4f} {o.centre[2]:.4f}"><freejoint name="{o.name}_free"/>'
+            f'<geom name="{o.name}" type="box" size="{size}" mass="{o.mass_kg}" rgba=".2 .5 .9 1" '
+            f'friction="1.2 0.02 0.001"/></body>'
+        )
+    return "".join(parts)
+
+
+SCENES = ("default", "box_and_blocks")
+
+
+def build_scene(variant: str = "default"):
+    """The MuJoCo model and its free objects: the main job's table ("default"), or the Box and
+    Block Test's box ("box_and_blocks")."""
+    if variant == "box_and_blocks":
+        objects = box_and_blocks_objects(BoxAndBlocks())
+        return build(box_and_blocks_xml(BoxAndBlocks(), objects)), objects
+    if variant != "default":
+        raise ValueError(f"scene {variant!r}: one of {', '.join(SCENES)}")
     objects = place_objects()
     return build(objects_xml(objects)), objects
