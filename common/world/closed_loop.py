@@ -12,7 +12,9 @@ only show through the robot's physics. This one first plays its scenario's calib
   reaction time ~200–250 ms: Welford 1980), movement starts `motor_delay_s` after a decision.
 - **Reaching**: minimum-jerk sub-movements (Flash & Hogan 1985) toward where it *sees* the robot
   must go: goal = own goal + (target − seen robot posture). Each ends with signal-dependent
-  endpoint noise, σ = `motor_noise` × amplitude (+ a floor) (Harris & Wolpert 1998), so a small
+  endpoint noise, σ = `motor_noise` × amplitude (+ a floor) (Harris & Wolpert 1998; a move made
+  slower than its natural pace, as the main job's cued reaches are, lands closer in proportion:
+  Schmidt et al. 1979), so a small
   target needs corrective sub-movements (Meyer et al. 1988's optimised sub-movement model, from
   which Fitts' law follows rather than being built in). A correction is planned once the view has
   settled (seen speed below `settle_speed_rad_s`) or after `max_wait_s`, never sooner than
@@ -86,7 +88,10 @@ class ClosedLoopConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
     # sees; "targets": after calibration, go home and follow an online test's targets
     # (protocol/target; `myolink eval` sets it)
     follow: Literal["targets", "scenario"] = "scenario"
-    scenario_tolerance_rad: float = 0.05  # "scenario": how close it wants the robot to each posture
+    # "scenario": how close it wants the robot to each posture; it corrects a seen error over half
+    # of it. 0.05 rad left up to 1.4° per joint (~1.5 cm at the hand from the shoulder): enough to
+    # put the open hand on top of the cylinder instead of around it (a live run, 2026-12-18)
+    scenario_tolerance_rad: float = 0.03
 
 
 @dataclass
@@ -307,7 +312,12 @@ class ClosedLoopScript:
         cfg = self.cfg
         q0 = self.q_at(start_s)
         amplitude = np.abs(correction)
-        sigma = cfg.motor_noise * amplitude + np.where(amplitude > 0, cfg.motor_noise_floor_rad, 0.0)
+        # a move made slower than its natural pace lands closer (Schmidt et al. 1979: endpoint
+        # spread ∝ amplitude / movement time); at its natural pace (every online test's move) the
+        # spread is motor_noise × amplitude
+        natural_s = max(cfg.min_move_s, float(amplitude.max()) / cfg.mean_speed_rad_s)
+        pace = min(1.0, natural_s / duration_s) if duration_s else 1.0
+        sigma = cfg.motor_noise * pace * amplitude + np.where(amplitude > 0, cfg.motor_noise_floor_rad, 0.0)
         q1 = self._own_goal + correction + sigma * self._rng.standard_normal(N_JOINTS)
         duration = duration_s or max(cfg.min_move_s, float(np.max(np.abs(q1 - q0))) / cfg.mean_speed_rad_s)
         self.plan.segments.append(_Segment(start_s, duration, q0, q1))

@@ -187,3 +187,23 @@ def test_grip_regulation_waits_for_its_last_correction_to_show():
     assert len(gaps) >= 2  # it did correct
     # a correction is judged only after the last one's ramp, the loop's lag and the eyes' delay
     assert gaps.min() >= 0.5 + cfg.grip_settle_s + cfg.perception_delay_s + cfg.grip_view_s - 0.02
+
+
+def test_the_main_jobs_slow_cued_reach_lands_closer_than_a_move_at_its_natural_pace():
+    scenario = load_scenario("reach_grasp_lift")
+    script = Script(scenario)
+    k = next(i for i, p in enumerate(scenario.phases) if p.name == "reach")
+    end_s = float(script.starts[k + 1]) + 0.5  # the reach is over (its cue comes ~0.3 s late)
+    misses = []
+    for seed in range(8):
+        op = ClosedLoopScript(ClosedLoopConfig(follow="scenario"), scenario, np.random.default_rng(seed))
+        for step in range(int(end_s / 0.05)):  # it sees nothing: no corrections, only the planned moves
+            op.update(step * 0.05)
+        misses.append(op.q_at(end_s) - np.asarray(scenario.phases[k].posture_rad))
+    spread = np.std(misses, axis=0)
+    cfg = ClosedLoopConfig()
+    natural = cfg.motor_noise * np.abs(
+        np.subtract(scenario.phases[k].posture_rad, scenario.phases[k - 1].posture_rad)
+    )
+    # 1.5 s for a move whose natural pace is 0.3 s: about a fifth of the spread, plus the floor
+    assert np.all(spread < 0.5 * natural + 2 * cfg.motor_noise_floor_rad)
