@@ -17,8 +17,9 @@ only show through the robot's physics. This one first plays its scenario's calib
   Schmidt et al. 1979), so a small
   target needs corrective sub-movements (Meyer et al. 1988's optimised sub-movement model, from
   which Fitts' law follows rather than being built in). A correction is planned once the view has
-  settled (seen speed below `settle_speed_rad_s`) or after `max_wait_s`, never sooner than
-  `min_interval_s` after the previous sub-movement ended.
+  settled (seen speed below `settle_speed_rad_s`) or after `max_wait_s`, and only from a look
+  taken at least `min_interval_s` after the previous sub-movement ended (not before the
+  perception delay has passed as well).
 - **Grip**: on a grasp target the effort starts at the target force and is corrected from the
   seen grasp force the way a reach is: in discrete steps that wait for their effect. A step is
   judged on the mean force seen over `grip_view_s` (a chattering contact reads noisy), only once
@@ -297,7 +298,12 @@ class ClosedLoopScript:
             return
         last = self.plan.segments[-1]
         ended_s = last.start_s + last.duration_s
-        if now_s < ended_s + cfg.min_interval_s:
+        # judge a sub-movement only from a look taken after it ended (the eyes see the robot
+        # perception_delay_s late): from an older look the robot, still catching up with the arm,
+        # seems short of the target, and the correction falls short too (1–2° left at the main
+        # job's pre-reach live, toward where the move came from; ~half that with this wait, in a
+        # delay-line model with the robot 200 ms late)
+        if now_s < ended_s + cfg.perception_delay_s + cfg.min_interval_s:
             return
         settled = float(np.max(np.abs(view.joint_vel_rad_s[goal.mask]))) < cfg.settle_speed_rad_s
         if not settled and now_s < ended_s + cfg.max_wait_s:

@@ -207,3 +207,27 @@ def test_the_main_jobs_slow_cued_reach_lands_closer_than_a_move_at_its_natural_p
     )
     # 1.5 s for a move whose natural pace is 0.3 s: about a fifth of the spread, plus the floor
     assert np.all(spread < 0.5 * natural + 2 * cfg.motor_noise_floor_rad)
+
+
+def test_it_judges_a_move_only_from_a_look_taken_after_the_move_ended():
+    """A robot that follows 50 ms late through a 0.12 s lag, its state arriving 200 ms old: judged
+    from a look taken before its move ended, the operator sees the robot short of the pre-reach
+    posture and its correction falls short (3.4° left over at worst in these seeds; 1.9° judged
+    from a look taken after the move ended)."""
+    scenario = load_scenario("reach_grasp_lift")
+    k = next(i for i, p in enumerate(scenario.phases) if p.name == "reach")
+    reach_s = float(Script(scenario).starts[k])
+    step_s, late = 0.02, 10  # the state arrives 10 steps old
+    misses = []
+    for seed in range(4):
+        op = ClosedLoopScript(ClosedLoopConfig(), scenario, np.random.default_rng(seed))
+        robot, sent, t = op.q_at(0.0), [], 0.0
+        while t < reach_s + 0.3:  # until the reach's own move starts
+            if round(t / step_s) % 3 == 0:
+                op.update(t)
+            robot = robot + (op.q_at(t - 0.05) - robot) * (step_s / 0.12)
+            sent.append(robot.tolist())
+            op.see(t, sent[max(0, len(sent) - 1 - late)], [0.0] * 7, 0.0)
+            t += step_s
+        misses.append(np.abs(op.q_at(reach_s + 0.3) - np.asarray(scenario.phases[k - 1].posture_rad)).max())
+    assert np.degrees(max(misses)) < 2.5
