@@ -90,8 +90,8 @@ class ClosedLoopConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
     # (protocol/target; `myolink eval` sets it)
     follow: Literal["targets", "scenario"] = "scenario"
     # "scenario": how close it wants the robot to each posture; it corrects a seen error over half
-    # of it. 0.05 rad left up to 1.4° per joint (~1.5 cm at the hand from the shoulder): enough to
-    # put the open hand on top of the cylinder instead of around it (a live run, 2026-12-18)
+    # of it. 0.05 rad left up to 1.4° per joint (~1.5 cm at the hand from the shoulder), about the
+    # open hand's clearance around the cylinder
     scenario_tolerance_rad: float = 0.03
 
 
