@@ -12,6 +12,8 @@ DT = 0.01  # the robot's state arrives at 100 Hz
 
 
 def operator(seed: int = 0, **cfg) -> ClosedLoopScript:
+    """An operator following an online test's targets (as `myolink eval` runs it)."""
+    cfg.setdefault("follow", "targets")
     return ClosedLoopScript(
         ClosedLoopConfig(**cfg), load_scenario("reach_grasp_lift"), np.random.default_rng(seed)
     )
@@ -142,3 +144,90 @@ def test_following_the_scenario_it_names_what_it_does_by_the_scenarios_phases():
     # the scenario's phase at each time, as late as the operator's reaction and motor delay
     lag = op.cfg.reaction_time_s + op.cfg.motor_delay_s + 0.05
     assert names == [scenario.phases[script.phase_at(x - lag)].name for x in t]
+
+
+def grip_loop(
+    op: ClosedLoopScript, loop_gain: float, lag_s: float = 0.35, force_n: float = 12.0, seconds: float = 20.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A grasp target; the robot's measured force is `loop_gain` × the operator's effort `lag_s`
+    late (the decoder, the hand's force loop) through a 0.15 s first-order lag, seen at 100 Hz.
+    Returns the operator's effort and the measured force over the run."""
+    t0 = op.calibrated_s + op.cfg.home_move_s + 0.5
+    op.show(t0, Goal(0, np.zeros(7), np.zeros(7, bool), np.zeros(7), "power", force_n, t0))
+    q, still = op.q_at(t0).tolist(), [0.0] * 7
+    t = t0 + DT * np.arange(int(seconds / DT))
+    measured, forces = 0.0, []
+    for k in range(0, len(t), 5):  # it decides every 50 ms; what it decides acts 100 ms on
+        op.update(t[k])
+        drives = loop_gain * op.force_at(t[k : k + 5] - lag_s)
+        for tk, drive in zip(t[k : k + 5], drives, strict=True):
+            measured += (drive - measured) * DT / 0.15
+            op.see(tk, q, still, measured)
+            forces.append(measured)
+    return op.force_at(t), np.array(forces)
+
+
+def test_grip_regulation_settles_and_stays_bounded_whatever_the_loop_gain():
+    for gain in (0.6, 1.0, 3.0):  # a decoder or hand that reads low, right, far too high
+        efforts, forces = grip_loop(operator(5), gain, seconds=15.0)
+        assert efforts.max() <= 12.0 * 1.25 + 1e-6 and efforts[500:].min() >= 12.0 * 0.75 - 1e-6
+        late = forces[-500:]  # the last 5 s: settled, not oscillating
+        assert late.max() - late.min() < 0.1 * 12.0
+        if 0.8 <= gain <= 1.25:  # within the bound's reach: on target, within the deadband
+            assert abs(late.mean() - 12.0) <= 0.08 * 12.0 + 0.3
+
+
+def test_grip_regulation_waits_for_its_last_correction_to_show():
+    op = operator(6)
+    efforts, _ = grip_loop(op, 0.7, seconds=8.0)
+    changes = np.flatnonzero(np.abs(np.diff(efforts)) > 1e-9)
+    starts = changes[np.r_[True, np.diff(changes) > 1]] * DT  # each change's ramp begins
+    gaps = np.diff(starts)
+    cfg = op.cfg
+    assert len(gaps) >= 2  # it did correct
+    # a correction is judged only after the last one's ramp, the loop's lag and the eyes' delay
+    assert gaps.min() >= 0.5 + cfg.grip_settle_s + cfg.perception_delay_s + cfg.grip_view_s - 0.02
+
+
+def test_the_main_jobs_slow_cued_reach_lands_closer_than_a_move_at_its_natural_pace():
+    scenario = load_scenario("reach_grasp_lift")
+    script = Script(scenario)
+    k = next(i for i, p in enumerate(scenario.phases) if p.name == "reach")
+    end_s = float(script.starts[k + 1]) + 0.5  # the reach is over (its cue comes ~0.3 s late)
+    misses = []
+    for seed in range(8):
+        op = ClosedLoopScript(ClosedLoopConfig(follow="scenario"), scenario, np.random.default_rng(seed))
+        for step in range(int(end_s / 0.05)):  # it sees nothing: no corrections, only the planned moves
+            op.update(step * 0.05)
+        misses.append(op.q_at(end_s) - np.asarray(scenario.phases[k].posture_rad))
+    spread = np.std(misses, axis=0)
+    cfg = ClosedLoopConfig()
+    natural = cfg.motor_noise * np.abs(
+        np.subtract(scenario.phases[k].posture_rad, scenario.phases[k - 1].posture_rad)
+    )
+    # 1.5 s for a move whose natural pace is 0.3 s: about a fifth of the spread, plus the floor
+    assert np.all(spread < 0.5 * natural + 2 * cfg.motor_noise_floor_rad)
+
+
+def test_it_judges_a_move_only_from_a_look_taken_after_the_move_ended():
+    """A robot that follows 50 ms late through a 0.12 s lag, its state arriving 200 ms old: judged
+    from a look taken before its move ended, the operator sees the robot short of the pre-reach
+    posture and its correction falls short (3.4° left over at worst in these seeds; 1.9° judged
+    from a look taken after the move ended)."""
+    scenario = load_scenario("reach_grasp_lift")
+    k = next(i for i, p in enumerate(scenario.phases) if p.name == "reach")
+    reach_s = float(Script(scenario).starts[k])
+    step_s, late = 0.02, 10  # the state arrives 10 steps old
+    misses = []
+    for seed in range(4):
+        op = ClosedLoopScript(ClosedLoopConfig(), scenario, np.random.default_rng(seed))
+        robot, sent, t = op.q_at(0.0), [], 0.0
+        while t < reach_s + 0.3:  # until the reach's own move starts
+            if round(t / step_s) % 3 == 0:
+                op.update(t)
+            robot = robot + (op.q_at(t - 0.05) - robot) * (step_s / 0.12)
+            sent.append(robot.tolist())
+            op.see(t, sent[max(0, len(sent) - 1 - late)], [0.0] * 7, 0.0)
+            t += step_s
+        misses.append(np.abs(op.q_at(reach_s + 0.3) - np.asarray(scenario.phases[k - 1].posture_rad)).max())
+    assert np.degrees(max(misses)) < 2.5
