@@ -89,13 +89,16 @@ def bench_robot(
     }
 
 
-def replay_trace(recording: str, out: str, until_s: float = 0.0) -> dict:
+def replay_trace(recording: str, out: str | None = None, until_s: float = 0.0) -> dict:
     """The robot service, in process on the fake bus, fed a recording's joint targets and hand
-    intents at the times the recorder received them, 1 ms a step; while the hand grasps, each
-    step's contact normal forces go to `out` (CSV), per finger and per link (p, m, d, tip), with
-    the desired force and the touch sensors' sum. How the grasp-force spikes were found
-    (docs/results.md, "Robot"): the live run's commands, replayed, step by step. The service
-    wakes every `steps_per_wake` steps, as live; `until_s` > 0 stops that far into the recording."""
+    intents at the times the recorder received them, 1 ms a step, as fast as it steps. With
+    `out`, while the hand grasps, each step's contact normal forces go there (CSV), per finger
+    and per link (p, m, d, tip), with the desired force and the touch sensors' sum. How the
+    grasp-force spikes were found (docs/results.md, "Robot"): the live run's commands, replayed,
+    step by step. The service wakes every `steps_per_wake` steps, as live; `until_s` > 0 stops
+    that far into the recording. The result holds each cycle's outcome and force figures, from
+    the replayed robot states against the recording's hand truth (report.py, `cycle_outcomes`),
+    with the cycle's peak over every wake-up (`step_peak_n`, the states sample at 100 Hz)."""
     import mujoco
 
     from common import keys, streams
@@ -103,20 +106,28 @@ def replay_trace(recording: str, out: str, until_s: float = 0.0) -> dict:
     from common.testing import FakeBus, FakeClock
     from services.robot.config import RobotConfig
     from services.robot.mjcf import FINGERS
+    from services.robot.report import cycle_outcomes, cycle_starts
     from services.robot.service import RobotService
 
     wanted = {streams.JOINT_TARGET.name: streams.JOINT_TARGET, streams.HAND_INTENT.name: streams.HAND_INTENT}
     msgs = []
+    truth_t, truth_f, truth_phase = [], [], []  # the operator's hand, source times
     for m in McapReader(recording).messages():
         _, name = keys.stream_of(m.key)
         if name in wanted:
             msgs.append((m.log_time_ns, wanted[name], m.decode()))
+        elif name == streams.TRUTH_HAND.name:
+            h = m.decode()
+            truth_t.append(h.header.stamp_ns)
+            truth_f.append(h.force_n)
+            truth_phase.append(h.phase)
     if not msgs:
         raise SystemExit(f"{recording}: no joint targets or hand intents to replay")
     msgs.sort(key=lambda x: x[0])
     if until_s > 0:
         msgs = [m for m in msgs if m[0] - msgs[0][0] <= until_s * 1e9]
     clock = FakeClock(start_ns=msgs[0][0] - 10_000_000)
+    t0_ns = clock()
     config = RobotConfig()
     wake_s = config.steps_per_wake * 1e-3
     svc = RobotService(config, FakeBus(service="robot", clock=clock))
@@ -148,7 +159,7 @@ def replay_trace(recording: str, out: str, until_s: float = 0.0) -> dict:
         if svc.force_cmd <= 0:
             continue
         per_link = np.zeros(len(links))
-        for i in range(data.ncon):
+        for i in range(data.ncon if out else 0):
             c = data.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
             hand = g1 if g1 in link_of else g2 if g2 in link_of else None
@@ -165,15 +176,38 @@ def replay_trace(recording: str, out: str, until_s: float = 0.0) -> dict:
                 *per_link,
             ]
         )
-    table = np.array(rows)
-    header = "t_s,power,desired_n,touch_sum_n," + ",".join(f"{name}_n" for name in links)
-    np.savetxt(out, table, delimiter=",", header=header, comments="", fmt="%.4g")
+    svc.stop()  # the outbox sends what it holds
+    table = np.array(rows).reshape(-1, 4 + len(links))
+    if out:
+        header = "t_s,power,desired_n,touch_sum_n," + ",".join(f"{name}_n" for name in links)
+        np.savetxt(out, table, delimiter=",", header=header, comments="", fmt="%.4g")
     power = table[table[:, 1] == 1]
     peak = int(power[:, 3].argmax()) if len(power) else 0
+    states = svc.bus.published(streams.ROBOT_STATE)
+    # one clock for states and truth: each state's intent's source time (as the report pairs them)
+    state_ns = np.array(
+        [min((o.stamp_ns for o in s.header.origin), default=s.header.stamp_ns) for s in states]
+    )
+    phase_log = list(zip(truth_t, truth_phase, strict=True))
+    cycles = (
+        cycle_outcomes(states, state_ns, phase_log, (np.array(truth_t), np.array(truth_f), truth_phase))
+        if states and phase_log
+        else []
+    )
+    bounds = [*((t - t0_ns) / 1e9 for t in cycle_starts(phase_log)), np.inf] if phase_log else []
+    for row in cycles:
+        c = row["cycle"]
+        mine = power[(power[:, 0] >= bounds[c]) & (power[:, 0] < bounds[c + 1])]
+        row["step_peak_n"] = round(float(mine[:, 3].max()), 2) if len(mine) else None
+        row["step_peak_t_s"] = round(float(mine[int(mine[:, 3].argmax()), 0]), 3) if len(mine) else None
+        row["peak_desired_n"] = round(float(mine[:, 2].max()), 2) if len(mine) else None
     return {
         "recording": str(recording), "trace": out, "steps_traced": len(table),
         "power_peak_n": float(power[peak, 3]) if len(power) else 0.0,
         "power_peak_t_s": float(power[peak, 0]) if len(power) else 0.0,
         "power_peak_desired_n": float(power[:, 2].max()) if len(power) else 0.0,
-        "peak_link": links[int(power[peak, 4:].argmax())] if len(power) else "",
+        "peak_link": links[int(power[peak, 4:].argmax())] if len(power) and out else "",
+        "cycles": cycles,
+        "note": "t_s from the replay's start; per cycle: peak_ratio and hold_rmse_pct over the replayed "
+        "robot states (100 Hz), step_peak_n over every wake-up of the power grasp",
     }  # fmt: skip

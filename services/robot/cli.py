@@ -31,8 +31,8 @@ def register(cli: CommandLine) -> None:
     )
     p.add_argument(
         "--trace",
-        default="robot_trace.csv",
-        help="with --replay: per-step contact forces per finger link (CSV)",
+        default=None,
+        help="with --replay: also write per-step contact forces per finger link (CSV; ~5× slower)",
     )
     p.add_argument("--until", type=float, default=0.0, help="with --replay: stop this many seconds in")
     p.add_argument("--json", action="store_true")
@@ -124,9 +124,20 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
 
     if args.replay:
         result = replay_trace(args.replay, args.trace, args.until)
-        print(json.dumps(result, indent=2) if args.json else
-              f"traced {result['steps_traced']} steps to {result['trace']}: power-grasp peak {result['power_peak_n']:.1f} N "
-              f"at {result['power_peak_t_s']:.3f} s ({result['peak_link']}), peak desired {result['power_peak_desired_n']:.1f} N")  # fmt: skip
+        if args.json:
+            print(json.dumps(result, indent=2))
+            return 0
+        print(f"replayed {result['steps_traced']} grasping wake-ups" + (f", traced to {args.trace}" if args.trace else "")
+              + f": power-grasp peak {result['power_peak_n']:.1f} N at {result['power_peak_t_s']:.3f} s"
+              + (f" ({result['peak_link']})" if result["peak_link"] else "")
+              + f", peak desired {result['power_peak_desired_n']:.1f} N")  # fmt: skip
+        for c in result["cycles"]:
+            hold = "–" if c["hold_rmse_pct"] is None else f"{c['hold_rmse_pct']:.2f} %"
+            peak = "–" if c["peak_ratio"] is None else f"{c['peak_ratio']:.2f}"
+            print(f"  cycle {c['cycle']}{'' if c['complete'] else ' (cut short)'}: peak {peak} × the peak command "
+                  f"(every wake-up: {c['step_peak_n']} N at {c['step_peak_t_s']} s), hold RMSE {hold}; "
+                  f"held {c['held_s']:.1f} s, back on its pedestal {c['released_on_pedestal']}, "
+                  f"pinched {c['pinch_held_s']:.1f} s, cube dropped {c['cube_dropped']}")  # fmt: skip
         return 0
     result = bench_robot(args.n, args.target_noise_deg, args.seed, args.steps_per_wake)
     if args.json:

@@ -66,7 +66,8 @@ def task_report(recording: str | Path) -> dict:
         speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
         report.setdefault("tracking", {})["max_joint_speed_ratio"] = float(speed.max())
     if states and phase_log:
-        report["cycles"] = cycle_outcomes(states, np.array(state_log_ns), phase_log)
+        truth = (np.array(hand_t), np.array(hand_f), hand_p) if hand_t else None
+        report["cycles"] = cycle_outcomes(states, np.array(state_log_ns), phase_log, truth)
     if hand_t and intents:
         report["gesture"] = gesture_delays(np.array(hand_t), hand_g, intents)
     if states and hand_t:
@@ -151,20 +152,29 @@ def joint_tracking(tracked: list[RobotState], truth_t: np.ndarray, truth_q: np.n
     return out
 
 
+def cycle_starts(phase_log: list[tuple[int, str]]) -> list[int]:
+    """Where each cycle of a repeating scenario starts: the operator's phase returns to the first."""
+    first = phase_log[0][1]
+    return [
+        t for k, (t, p) in enumerate(phase_log) if p == first and (k == 0 or phase_log[k - 1][1] != first)
+    ]
+
+
 def cycle_outcomes(
-    states: list[RobotState], state_ns: np.ndarray, phase_log: list[tuple[int, str]]
+    states: list[RobotState],
+    state_ns: np.ndarray,
+    phase_log: list[tuple[int, str]],
+    truth: tuple[np.ndarray, np.ndarray, list[str]] | None = None,
 ) -> list[dict]:
-    """The task's outcome per cycle of a repeating scenario (a cycle starts where the operator's
-    phase returns to the scenario's first), from the recorded robot states (the recorder's
-    receive times, one clock for both): the cylinder grasped (a power grasp with two fingers
+    """The task's outcome per cycle of a repeating scenario (`cycle_starts`), from the recorded
+    robot states (the recorder's receive times, one clock for both): the cylinder grasped (a power grasp with two fingers
     pressing), lifted, held (lifted and pressed, seconds), dropped while in the power grasp,
     back on its pedestal once released (every state from the grasp's end to the cycle's end); the cube pinched (index and thumb pressing,
     seconds) and left on its pedestal; and how many objects the assistant put back. An object
-    that falls shows in the states before the assistant's next round, so every state counts."""
-    first = phase_log[0][1]
-    starts = [
-        t for k, (t, p) in enumerate(phase_log) if p == first and (k == 0 or phase_log[k - 1][1] != first)
-    ]
+    that falls shows in the states before the assistant's next round, so every state counts.
+    With the operator's hand truth (source times, forces, phases), each cycle's force figures
+    too (`force_vs_desired` over its states): a long run's peak hides which cycle overshot."""
+    starts = cycle_starts(phase_log)
     home = {name: pos[2] for name, pos in states[0].object_pos_m.items()}
     dt = np.diff(state_ns, append=state_ns[-1]) / 1e9
     out = []
@@ -201,6 +211,10 @@ def cycle_outcomes(
             )
         row["lifted_m"] = round(row["lifted_m"], 4)
         row["held_s"], row["pinch_held_s"] = round(row["held_s"], 2), round(row["pinch_held_s"], 2)
+        if truth is not None:
+            force = force_vs_desired([states[i] for i in idx], *truth)
+            for k in ("peak_ratio", "hold_rmse_pct"):
+                row[k] = None if force[k] is None else round(force[k], 3)
         out.append(row)
     return out
 

@@ -153,3 +153,26 @@ def test_each_cycle_has_its_own_outcome_judged_before_the_assistant_puts_things_
     # a cube knocked off after a reset early in the cycle still counts as dropped
     states[-10].object_pos_m["cube"][2] = 0.70
     assert cycle_outcomes(states, log_ns, phases)[1]["cube_dropped"]
+
+
+def test_each_cycle_reports_its_own_peak_ratio_and_hold_error():
+    from services.robot.report import cycle_outcomes
+
+    t, f, p = truth()  # one cycle's truth: lifting, then the constant hold
+    cycle_ms = 3000
+    truth_t = np.concatenate([t, t + cycle_ms * MS])
+    truth_f, truth_p = np.concatenate([f, f]), p + p
+    # cycle 0 tracks its command; cycle 1 overshoots 1.5× while closing and holds 1 N off
+    one = [state(k, 15.0, 15.0) for k in range(0, 2900, 10)]
+    two = [state(cycle_ms + k, 15.0 + (k >= 1000), 15.0) for k in range(0, 2900, 10)]
+    two[5] = state(cycle_ms + 50, 22.5, 12.0)
+    states = one + two
+    for s in states:
+        s.object_pos_m = {"cylinder": [0.6, 0.0, 0.8], "cube": [0.6, 0.4, 0.76]}
+    log_ns = np.array([s.header.stamp_ns for s in states])
+    phases = [(0, "lift_varying"), (1000 * MS, HOLD_PHASE), (cycle_ms * MS, "lift_varying")]
+    phases.append(((cycle_ms + 1000) * MS, HOLD_PHASE))
+    cycles = cycle_outcomes(states, log_ns, phases, (truth_t, truth_f, truth_p))
+    assert [c["peak_ratio"] for c in cycles] == pytest.approx([1.0, 1.5])
+    assert [c["hold_rmse_pct"] for c in cycles] == pytest.approx([0.0, 100 / 15], abs=1e-3)
+    assert "peak_ratio" not in cycle_outcomes(states, log_ns, phases)[0], "no truth, no force figures"
