@@ -111,21 +111,25 @@ def replay_trace(recording: str, out: str | None = None, until_s: float = 0.0) -
 
     wanted = {streams.JOINT_TARGET.name: streams.JOINT_TARGET, streams.HAND_INTENT.name: streams.HAND_INTENT}
     msgs = []
-    truth_t, truth_f, truth_phase = [], [], []  # the operator's hand, source times
+    truth = []  # the operator's hand: (received, source time, force, phase)
     for m in McapReader(recording).messages():
         _, name = keys.stream_of(m.key)
         if name in wanted:
             msgs.append((m.log_time_ns, wanted[name], m.decode()))
         elif name == streams.TRUTH_HAND.name:
             h = m.decode()
-            truth_t.append(h.header.stamp_ns)
-            truth_f.append(h.force_n)
-            truth_phase.append(h.phase)
+            truth.append((m.log_time_ns, h.header.stamp_ns, h.force_n, h.phase))
     if not msgs:
         raise SystemExit(f"{recording}: no joint targets or hand intents to replay")
     msgs.sort(key=lambda x: x[0])
     if until_s > 0:
         msgs = [m for m in msgs if m[0] - msgs[0][0] <= until_s * 1e9]
+    truth = [h for h in truth if h[0] <= msgs[-1][0]]  # the replayed span's cycles only
+    truth_t = [h[1] for h in truth]
+    truth_f = [h[2] for h in truth]
+    truth_phase = [h[3] for h in truth]
+    # source time → the recorder's (the replay's clock): what the truth took to reach the recorder
+    to_log_ns = float(np.median([h[0] - h[1] for h in truth])) if truth else 0.0
     clock = FakeClock(start_ns=msgs[0][0] - 10_000_000)
     t0_ns = clock()
     config = RobotConfig()
@@ -194,7 +198,7 @@ def replay_trace(recording: str, out: str | None = None, until_s: float = 0.0) -
         if states and phase_log
         else []
     )
-    bounds = [*((t - t0_ns) / 1e9 for t in cycle_starts(phase_log)), np.inf] if phase_log else []
+    bounds = [*((t + to_log_ns - t0_ns) / 1e9 for t in cycle_starts(phase_log)), np.inf] if phase_log else []
     for row in cycles:
         c = row["cycle"]
         mine = power[(power[:, 0] >= bounds[c]) & (power[:, 0] < bounds[c + 1])]

@@ -87,7 +87,9 @@ def summary_lines(summary: dict) -> list[str]:
         lines.append(f"  cycle {c['cycle']}{'' if c['complete'] else ' (cut short)'}: grasped {c['grasped']}, "
                      f"lifted {c['lifted_m'] * 100:.1f} cm, held {c['held_s']:.1f} s, dropped {c['dropped']}, "
                      f"back on its pedestal {c['released_on_pedestal']}; cube pinched {c['pinch_held_s']:.1f} s, "
-                     f"dropped {c['cube_dropped']}; objects put back {c['objects_reset']}")  # fmt: skip
+                     f"dropped {c['cube_dropped']}; objects put back {c['objects_reset']}"
+                     + (f"; force peak {c['peak_ratio']:.2f} × the command" if c.get("peak_ratio") is not None else "")
+                     + (f", hold RMSE {c['hold_rmse_pct']:.1f} %" if c.get("hold_rmse_pct") is not None else ""))  # fmt: skip
     if (summary.get("tracking") or {}).get("joint_rmse_deg"):
         t = summary["tracking"]
         rmse = t["joint_rmse_deg"]["mean"]
