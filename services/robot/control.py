@@ -62,6 +62,8 @@ def _posture_kp(gesture: str) -> np.ndarray:
 
 GRASP_POSTURE_KP = {g: _posture_kp(g) for g in ACTIVE}
 POSTURE_KP = np.full(4 * len(FINGERS), HAND_KP)
+# the curl joints of the force-controlled fingers: where their posture spring squeezes the object
+SQUEEZE_JOINTS = {g: np.array([f in ACTIVE[g] and k > 0 for f in FINGERS for k in range(4)]) for g in ACTIVE}
 
 
 def clip(x: np.ndarray, lo: np.ndarray | float, hi: np.ndarray | float) -> np.ndarray:
@@ -119,6 +121,14 @@ class GraspForceLoop:
     short (measured in the hold). One gain for the hand, not one per finger: the thumb opposes
     the fingers, so its force is their reaction and cannot be set apart from theirs.
 
+    The posture spring squeezes too: a finger the object stops short of its preset presses with
+    the spring's pull towards it (0.6 N·m/rad × up to 0.5 rad on the index's proximal joint, ~10 N
+    on its proximal link, and more while the reference still closes). With the push alone in its
+    hands, the loop's gain sat at its floor while that squeeze ran to 2× the command (replayed,
+    docs/results.md: a hand arriving 5 mm nearer the cylinder). So a negative g also scales the
+    force-controlled joints' posture spring (`spring_share`, 1 + g): the loop acts on the whole
+    squeeze. A positive g leaves the spring as it is (a softer spring let the cylinder slip).
+
     The push engages (ramping in over ENGAGE_S) once every active finger touches, or once the
     posture reference has arrived: until then the fingers close on the posture spring alone, and
     g does not integrate. A push in free air sped the fingers into the object, and a thumb that
@@ -128,6 +138,11 @@ class GraspForceLoop:
         self.gain = 0.0
         self.engaged = 0.0
         self.closed = False  # every active finger touches (the object is held, as far as the hand knows)
+
+    @property
+    def spring_share(self) -> float:
+        """The share of the force-controlled joints' posture spring the loop leaves in (≤ 1)."""
+        return min(1.0 + self.gain, 1.0)
 
     def update(self, gesture: str, force_n: float, measured_n: np.ndarray, dt: float,
                arrived: bool = True) -> np.ndarray:  # fmt: skip
@@ -182,20 +197,23 @@ def arm_setpoint(q_ref: np.ndarray, qd_ref: np.ndarray, payload_nm: np.ndarray) 
 
 def hand_servo(gesture: str, force_n: float, tip_jac: np.ndarray, tip_pos: np.ndarray, centre: np.ndarray,
                finger_scale: np.ndarray = ONE_PER_FINGER, posture: np.ndarray | None = None,
-               push_n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+               push_n: np.ndarray | None = None, spring_share: float = 1.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The 16 finger servos' (setpoint, gain): a posture spring towards `posture` (the gesture's
     preset by default), softened on force-controlled fingers, both scaled per finger by
     `finger_scale` (the crush guard), plus each active fingertip's push towards the grasp centre
     through its Jacobian. `tip_jac` is (4, 3, 4): each fingertip's position Jacobian over its own
     four joints, fingers in FINGERS order; `tip_pos` is (4, 3); `push_n` (4,) each finger's push
-    from the force loop, an even share of `force_n` by default. Damping (HAND_KD) and gravity
-    are the servos' own, in MuJoCo."""
+    from the force loop, an even share of `force_n` by default; `spring_share` scales the
+    force-controlled fingers' curl springs while grasping (the force loop's, `spring_share`).
+    Damping (HAND_KD) and gravity are the servos' own, in MuJoCo."""
     target = POSTURES.get(gesture, POSTURES["rest"]) if posture is None else posture
     active = ACTIVE_MASK.get(gesture, NO_FINGER)
     grasping = force_n > 0 and active.any()
     gain = (GRASP_POSTURE_KP[gesture] if grasping else POSTURE_KP) * np.repeat(finger_scale, 4)
     if not grasping:
         return target, gain
+    if spring_share != 1.0:
+        gain = np.where(SQUEEZE_JOINTS[gesture], gain * spring_share, gain)
     L = centre - tip_pos
     n = np.sqrt((L * L).sum(axis=1))
     per_finger = force_n / active.sum() * active if push_n is None else push_n * active

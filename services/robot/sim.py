@@ -219,7 +219,7 @@ class RobotSim:
         )
         self._hand_ctrl[:], gain = hand_servo(
             gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites], centre,
-            self.crush_guard.scale, self.finger_ref, push,
+            self.crush_guard.scale, self.finger_ref, push, self.force_loop.spring_share,
         )  # fmt: skip
         self._hand_gain[:] = gain
         self._hand_bias_kp[:] = -gain

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.robot.control import FINGER_RATE_RAD_S, POSTURES, GraspForceLoop, step_posture
+from services.robot.control import (
+    FINGER_RATE_RAD_S,
+    GRASP_POSTURE_KP,
+    POSTURES,
+    GraspForceLoop,
+    hand_servo,
+    step_posture,
+)
 
 DT = 0.001
 
@@ -57,3 +64,43 @@ def test_letting_go_resets_the_force_loop():
     assert loop.gain > 0
     assert not loop.update("open", 0.0, np.zeros(4), DT).any()
     assert loop.gain == 0.0 and loop.engaged == 0.0
+
+
+def squeeze_with_spring(loop: GraspForceLoop, force_n: float, spring_n: float, seconds: float) -> np.ndarray:
+    """A hand the object stops short of its preset: the posture spring alone presses `spring_n`
+    (times the share the loop leaves in), the push lands 0.7 × itself."""
+    measured = np.zeros(4)
+    for _ in range(round(seconds / DT)):
+        push = loop.update("power", force_n, measured, DT)
+        measured = 0.7 * push + spring_n * loop.spring_share / 4
+    return measured
+
+
+def test_the_force_loop_takes_out_a_posture_spring_squeeze_beyond_the_command():
+    # replayed, the spring alone pressed ~2× a 13 N command while the loop's push was at its floor
+    loop = GraspForceLoop()
+    measured = squeeze_with_spring(loop, 13.0, spring_n=26.0, seconds=1.0)
+    assert measured.sum() == pytest.approx(13.0, rel=0.01)
+    assert loop.spring_share < 0.5
+
+
+def test_a_loop_that_pushes_harder_leaves_the_posture_spring_whole():
+    loop = GraspForceLoop()
+    measured = squeeze_with_spring(loop, 15.0, spring_n=2.0, seconds=1.0)
+    assert measured.sum() == pytest.approx(15.0, rel=0.01)
+    assert loop.gain > 0 and loop.spring_share == 1.0
+
+
+def test_the_spring_share_scales_only_the_force_controlled_fingers_curl_joints():
+    tip_jac, tip_pos, centre = np.zeros((4, 3, 4)), np.zeros((4, 3)), np.ones(3)
+    for gesture, active in (("power", {0, 1, 2, 3}), ("pinch", {0, 3})):
+        _, full = hand_servo(gesture, 10.0, tip_jac, tip_pos, centre)
+        _, half = hand_servo(gesture, 10.0, tip_jac, tip_pos, centre, spring_share=0.5)
+        assert np.array_equal(full, GRASP_POSTURE_KP[gesture])
+        for j in range(16):
+            finger, joint = divmod(j, 4)
+            expected = 0.5 if finger in active and joint > 0 else 1.0
+            assert half[j] == pytest.approx(expected * full[j]), (gesture, finger, joint)
+    # not grasping (no force): the posture spring is the plain one whatever the share
+    _, released = hand_servo("power", 0.0, tip_jac, tip_pos, centre, spring_share=0.5)
+    assert np.array_equal(released, hand_servo("power", 0.0, tip_jac, tip_pos, centre)[1])
