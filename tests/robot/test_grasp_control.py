@@ -25,8 +25,9 @@ def test_a_gesture_change_moves_the_posture_reference_at_the_finger_rate_every_j
         trail.append(ref)
     steps = np.abs(np.diff(np.array(trail), axis=0))
     assert steps.max() <= FINGER_RATE_RAD_S * DT + 1e-12, "no jump: at most one step's worth per tick"
+    # whole steps, and one more where rounding leaves a sliver of the last (1.4 rad at 1 mrad a step)
     assert len(trail) - 1 == pytest.approx(
-        np.abs(target - POSTURES["open"]).max() / (FINGER_RATE_RAD_S * DT), abs=1
+        round(np.abs(target - POSTURES["open"]).max() / (FINGER_RATE_RAD_S * DT)), abs=1
     )
     # a straight line in joint space: halfway in time, every joint is halfway
     mid = trail[len(trail) // 2]
