@@ -76,10 +76,7 @@ GRASP_LIMIT_N = {"power": 35.0, "pinch": 15.0}  # commanded grasp force, clamped
 # that is knocked or slips can wedge a finger against the object, where the contact force no
 # longer follows the commanded one (seen at ~100 N under a 14 N command).
 CRUSH_SHARE = 0.5
-# The finger posture reference's speed at a gesture change. 1.5 rad/s before 2026-12-18: replayed,
-# a hand that met the cylinder early (its proximal links first) had its fingers snap on within
-# 30 ms, 25 N under a 13 N command; at 1.0 the closing peak was 21.6 N (docs/results.md).
-FINGER_RATE_RAD_S = 1.0
+FINGER_RATE_RAD_S = 1.5  # the finger posture reference's speed at a gesture change
 FORCE_KI = 20.0  # 1/s: the grasp force loop's integral gain (time constant ~80 ms with the hand)
 FORCE_GAIN_MAX = 0.9  # the loop may change the push by at most ±90 %
 ENGAGE_S = 0.1  # the push ramps in over this once the hand has closed
