@@ -114,11 +114,7 @@ class Publisher(Generic[M]):
             hops.append(Hop(self._service, h.stamp_ns, send))
             if not h.origin:
                 h.origin = [Origin(self.stream, seq, h.stamp_ns)]
-        if self._faults.active:
-            self.put_encoded(encode(msg))
-            return
-        self._z.put(encode(msg))  # put_encoded's common case, one Python call shorter
-        self._counts["published"] += 1
+        self.put_encoded(encode(msg))
 
     def wait_matched(self, timeout_s: float) -> bool:
         """Block until some subscriber matches this key (or timeout); True if one does.

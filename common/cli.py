@@ -107,7 +107,7 @@ def print_study(args: argparse.Namespace, result: dict, table: str) -> int:
 
 
 def cmd_study_scale(args: argparse.Namespace) -> int:
-    from common.scale import Limits, parse_rigs, run_scale
+    from common.scale import Limits, parse_rig_counts, run_scale
 
     extra = [x for o in args.set for x in ("--set", o)]
     if args.config:
@@ -115,7 +115,7 @@ def cmd_study_scale(args: argparse.Namespace) -> int:
     given = {"max_loss_frac": None if args.max_loss_pct is None else args.max_loss_pct / 100,
              "max_p50_ms": args.max_p50_ms, "max_p99_ms": args.max_p99_ms, "max_cpu_frac": args.max_cpu_frac}  # fmt: skip
     limits = Limits(**{k: v for k, v in given.items() if v is not None})  # the rest: Limits' defaults
-    result = run_scale(parse_rigs(args.rigs), args.window, Path(args.out), extra, limits,
+    result = run_scale(parse_rig_counts(args.rigs), args.window, Path(args.out), extra, limits,
                        progress=not args.no_progress, settle_s=args.settle, start_timeout_s=args.start_timeout,
                        secure=args.secure)  # fmt: skip
     return print_study(args, result, "scale.md")

@@ -51,7 +51,7 @@ class Limits:
     max_cpu_frac: float = 0.9  # the study's processes together, of all this machine's cores
 
 
-def parse_rigs(text: str) -> list[int]:
+def parse_rig_counts(text: str) -> list[int]:
     try:
         rigs = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
@@ -204,14 +204,16 @@ class _Step:
         """The study's own session on `rig`: it asks the stand-in and every service (as `ctl`
         there when the router is secured)."""
         from common.bus import Bus, BusConfig
+        from common.security import rig_user
 
-        cfg = BusConfig(mode="client", connect=[self.endpoint], listen=[])
-        if self.secure:
-            from common.security import rig_user
-
-            cfg = BusConfig(mode="client", connect=[self.endpoint], listen=[],
-                            credentials_dir=str(self.credentials), user=rig_user("ctl", rig))  # fmt: skip
-        return Bus(cfg, rig=rig, service="scale_study")
+        secured = (
+            {"credentials_dir": str(self.credentials), "user": rig_user("ctl", rig)} if self.secure else {}
+        )
+        return Bus(
+            BusConfig(mode="client", connect=[self.endpoint], listen=[], **secured),
+            rig=rig,
+            service="scale_study",
+        )
 
     def start_router(self, timeout_s: float = 20.0) -> None:
         argv = [sys.executable, "-m", "common.cli", "router", "--listen", self.endpoint]

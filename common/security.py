@@ -94,12 +94,12 @@ def parse_rigs(text: str) -> list[str]:
     return rigs
 
 
-def _rules_for(user: str, role: Role, rig: str, rule_prefix: str = "") -> list[dict]:
+def _rules_for(user: str, role: Role, rig: str, rule_prefix: str) -> list[dict]:
     """Every right of `user` on rig `rig` only: a key of another rig, or a wildcard reaching every
     rig (a declaration wider than a rule's key never matches it), is refused. Rule ids start with
-    `rule_prefix` (default: the user)."""
+    `rule_prefix` (the zenoh username: the service's name, or its per-rig user)."""
     rules: list[dict] = []
-    prefix = rule_prefix or user
+    prefix = rule_prefix
 
     def rule(what: str, flows: list[str], messages: list[str], names: list[str]) -> None:
         if names:

@@ -8,7 +8,16 @@ import pytest
 from common.errors import UserError
 from common.latency import IMU_TO_JOINT, SEMG_TO_FINGER
 from common.mcap_io import ChannelStats
-from common.scale import Limits, make_row, markdown, models_exist, parse_rigs, plot, saturation, window_of
+from common.scale import (
+    Limits,
+    make_row,
+    markdown,
+    models_exist,
+    parse_rig_counts,
+    plot,
+    saturation,
+    window_of,
+)
 
 
 def snapshot(t_s: float, published: int, received: int, streams: dict, samples: dict | None = None) -> dict:
@@ -29,10 +38,10 @@ def rig_window(
 
 
 def test_rig_counts_must_be_increasing_whole_numbers():
-    assert parse_rigs("1,2,4,8") == [1, 2, 4, 8]
+    assert parse_rig_counts("1,2,4,8") == [1, 2, 4, 8]
     for bad in ("", "0,1", "4,2", "1,1", "one"):
         with pytest.raises(UserError):
-            parse_rigs(bad)
+            parse_rig_counts(bad)
 
 
 def test_a_window_is_the_difference_of_two_snapshots():

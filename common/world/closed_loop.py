@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import bisect
 import collections
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -131,10 +132,22 @@ class Plan:
     """The intent as a function of time: joint sub-movements, gesture and force changes."""
 
     segments: list[_Segment] = field(default_factory=list)
+    segment_starts: list[float] = field(default_factory=list)  # each segment's start_s, for bisect
     gesture_times: list[float] = field(default_factory=list)
     phases: list[int] = field(default_factory=list)  # index into the script's phases: what it does from then
     force_times: list[float] = field(default_factory=list)
     forces: list[tuple[float, float]] = field(default_factory=list)  # (from, to) over FORCE_RAMP_S
+
+    def add_segment(self, segment: _Segment) -> None:
+        self.segments.append(segment)
+        self.segment_starts.append(segment.start_s)
+
+
+def last_at_or_before(times: list[float], t: np.ndarray) -> np.ndarray:
+    """Per time in `t`, the index of the last of `times` (sorted) at or before it, −1 before the
+    first: bisect on the list as it stands, since the plan's lists grow all session long and
+    turning one into an array on every call would cost more the longer the session runs."""
+    return np.fromiter((bisect.bisect_right(times, x) - 1 for x in t.tolist()), dtype=np.intp, count=len(t))
 
 
 FORCE_RAMP_S = 0.5
@@ -184,10 +197,10 @@ class ClosedLoopScript:
         self._cues = self._scenario_cues(scenario, len(cal)) if cfg.follow == "scenario" else None
         self.ready_s = self.calibrated_s + (0.0 if self._cues is not None else cfg.home_move_s)
         if self._cues is None:
-            self.plan.segments.append(_Segment(self.calibrated_s, cfg.home_move_s, start, home))
+            self.plan.add_segment(_Segment(self.calibrated_s, cfg.home_move_s, start, home))
             self._own_goal = home.copy()
         else:
-            self.plan.segments.append(_Segment(self.calibrated_s, 1e-3, start, start))
+            self.plan.add_segment(_Segment(self.calibrated_s, 1e-3, start, start))
             self._own_goal = start.copy()
         self._set_gesture(self.calibrated_s, "rest", 0.0)
 
@@ -205,6 +218,7 @@ class ClosedLoopScript:
         self._first_cue_phase = first
         self._period_s = script.total_s
         self._cycle_start_s = float(script.starts[first])
+        self._cue_starts = [c[0] for c in cues]
         return cues
 
     def _phase_of(self, trial: int) -> int | None:
@@ -217,15 +231,13 @@ class ClosedLoopScript:
         span = self._period_s - self._cycle_start_s
         local = (now_s - self.calibrated_s) % span + self._cycle_start_s
         cycle = int((now_s - self.calibrated_s) // span)
-        k = max(i for i, c in enumerate(cues) if c[0] <= local + 1e-9)
+        k = bisect.bisect_right(self._cue_starts, local + 1e-9) - 1  # cues are in start order
         start_s, move_s, goal = cues[k]
         trial = cycle * len(cues) + k
         if self.goal is None or self.goal.trial != trial:
             self._phase_move_s = move_s
             shown = now_s - (local - start_s)  # the phase's start: its cue
-            self.goal = Goal(
-                trial, goal.joint_rad, goal.mask, goal.tolerance_rad, goal.gesture, goal.force_n, shown
-            )
+            self.goal = dataclasses.replace(goal, trial=trial, shown_s=shown)
 
     # -- what it perceives --------------------------------------------------------------------
     def see(
@@ -326,7 +338,7 @@ class ClosedLoopScript:
         sigma = cfg.motor_noise * pace * amplitude + np.where(amplitude > 0, cfg.motor_noise_floor_rad, 0.0)
         q1 = self._own_goal + correction + sigma * self._rng.standard_normal(N_JOINTS)
         duration = duration_s or max(cfg.min_move_s, float(np.max(np.abs(q1 - q0))) / cfg.mean_speed_rad_s)
-        self.plan.segments.append(_Segment(start_s, duration, q0, q1))
+        self.plan.add_segment(_Segment(start_s, duration, q0, q1))
         self._own_goal = q1
         self.submovements += 1
 
@@ -380,8 +392,7 @@ class ClosedLoopScript:
 
     def _joints(self, t: np.ndarray) -> np.ndarray:
         segs = self.plan.segments
-        starts = [s.start_s for s in segs]
-        idx = np.searchsorted(starts, t, side="right") - 1
+        idx = last_at_or_before(self.plan.segment_starts, t)
         q = np.empty((len(t), N_JOINTS))
         for k in np.unique(idx):
             sel = idx == k
@@ -395,7 +406,7 @@ class ClosedLoopScript:
 
     def force_at(self, t: np.ndarray) -> np.ndarray:
         p = self.plan
-        idx = np.searchsorted(p.force_times, t, side="right") - 1
+        idx = last_at_or_before(p.force_times, t)
         out = np.zeros(len(t))
         for k in np.unique(idx):
             if k < 0:
@@ -407,9 +418,10 @@ class ClosedLoopScript:
 
     def _gesture_index(self, t: np.ndarray) -> np.ndarray:
         p = self.plan
-        idx = np.searchsorted(p.gesture_times, t, side="right") - 1
-        codes = np.array(p.phases or [self._pseudo0])
-        return codes[np.clip(idx, 0, None)]
+        idx = last_at_or_before(p.gesture_times, t)
+        if not p.phases:
+            return np.full(len(t), self._pseudo0)
+        return np.array([p.phases[i] for i in np.clip(idx, 0, None).tolist()])
 
     def evaluate(self, t: np.ndarray) -> ScriptState:
         t = np.asarray(t, dtype=float)

@@ -49,9 +49,8 @@ class RobotService(Service[RobotConfig]):
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
-        self._batch = (
-            self.config.steps_per_wake if self.config.express_inputs else 1
-        )  # steps owed before a tick
+        # physics steps owed before a wake-up with nothing new steps them
+        self._batch = self.config.steps_per_wake if self.config.express_inputs else 1
         self._states_per_scene = max(1, round(self.config.state_rate_hz / self.config.scene_rate_hz))
         self._states_per_round = max(1, round(self.config.assistant_round_s * self.config.state_rate_hz))
         self._rules = self.config.assistant_rules()
