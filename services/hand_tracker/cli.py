@@ -260,7 +260,7 @@ def cmd_bench_features(args: argparse.Namespace) -> int:
 
 
 def add_eval_commands(ev) -> None:
-    p = ev.add_parser("force", help="force estimators: r², %RMSE per model (+ PNG)")
+    p = ev.add_parser("force", help="force estimators: r², %%RMSE per model (+ PNG)")
     p.add_argument("--data", help="interchange folder with force (e.g. an imported grip-force-myo-fsr)")
     p.add_argument(
         "--synthetic", action="store_true", help="the synthetic operator: fatigue hold, steady error"
