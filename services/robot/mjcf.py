@@ -174,7 +174,11 @@ def sensors_xml() -> str:
 def robot_xml(objects: str = "") -> str:
     return f"""<mujoco model="myolink-karm">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <!-- sleep: an object at rest on its support (under 1 mm/s) leaves the step until something
+       touches it, moves it (a changed qpos wakes it) or pushes it; the robot never sleeps -->
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10">
+    <flag sleep="enable"/>
+  </option>
   <default>
     <geom condim="4" solref="{SCENE_SOLREF_S} 1" friction="1 0.01 0.001"/>
     <!-- the robot's own geoms never collide with each other, only with the world and objects -->

@@ -79,6 +79,7 @@ class RobotSim:
         self.object_body = {
             o.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, o.name) for o in self.objects
         }
+        self._object_tree = {n: int(m.body_treeid[b]) for n, b in self.object_body.items()}
         self.object_geom = {
             mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, o.name): o.name for o in self.objects
         }
@@ -248,8 +249,11 @@ class RobotSim:
         self._payload_tau[:] = self.payload_share * self._payload_unit
 
     def _supported(self, name: str) -> bool:
-        """The object touches its pedestal, the table or the floor."""
-        return self._touches(name, self._supports)
+        """The object touches its pedestal, the table or the floor, or sleeps: MuJoCo lets only
+        an object at rest sleep, and one the hand touched would be awake (mjcf.py), so a
+        sleeping object rests on a support, though its contacts with it are not computed."""
+        tree = self._object_tree[name]
+        return bool(self.data.tree_asleep[tree] >= 0) or self._touches(name, self._supports)
 
     def fingertip_forces(self) -> dict[str, float]:
         """Each finger's measured contact force, newtons: the normal force on its touch sensors
