@@ -1,10 +1,15 @@
 from __future__ import annotations
 
+from typing import Literal
+
 from common.service import ServiceConfig
 from services.robot.assistant import AssistantRules
 
 
 class RobotConfig(ServiceConfig):
+    # the world on the table: the main job's ("default") or the Box and Block Test's box with its
+    # blocks ("box_and_blocks", `myolink eval bbt`; put lab_assistant off there)
+    scene: Literal["default", "box_and_blocks"] = "default"
     rate_hz: float = 1000.0  # physics and the joint servos (in MuJoCo), 1 ms per step
     # physics steps per wake-up of the loop (Python's share: inputs, setpoints, the grasp force
     # loop): 2 → the loop steps at 500 Hz; 1 is the old 1 kHz Python loop

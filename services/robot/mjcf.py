@@ -14,19 +14,10 @@ import math
 
 import numpy as np
 
-# (alpha, a, d, theta offset) per joint
-DH = [
-    (math.pi / 2, 0.0, 0.12, math.pi / 2),
-    (math.pi / 2, 0.0, 0.0, -math.pi / 2),
-    (-math.pi / 2, 0.0, 0.30, math.pi / 2),
-    (math.pi / 2, 0.0, 0.0, 0.0),
-    (-math.pi / 2, 0.0, 0.30, 0.0),
-    (-math.pi / 2, 0.0, 0.0, -math.pi / 2),
-    (0.0, 0.155, 0.0, 0.0),
-]
+from common.kinematics import BASE_POS, DH, GRASP_CENTRE_M, PINCH_CENTRE_M
+
 LINK_MASS_KG = [3.0, 2.8, 2.4, 1.8, 1.4, 1.0, 0.6]  # + hand ≈ 1.2 kg: 15 kg with the hand
 TORQUE_LIMIT_NM = [80, 80, 40, 40, 15, 15, 10]
-BASE_POS = (0.0, 0.0, 0.9)
 FINGERS = ("index", "middle", "ring", "thumb")
 FINGER_LINKS_M = (0.054, 0.0384, 0.0444)  # Allegro proximal, medial, distal (+ tip sphere)
 FINGER_TORQUE_NM = 0.7
@@ -113,8 +104,8 @@ def hand_xml() -> str:
 <body name="palm" pos="0 0 0" childclass="hand" {GRAVCOMP}>
   <geom type="box" pos="0.05 0 -0.012" size="0.05 0.048 0.012" mass="0.6" rgba=".3 .3 .35 1" friction="1.2 0.02 0.001"/>
   <geom type="box" pos="0.03 0 0.06" size="0.015 0.012 0.07" mass="0.1" rgba=".3 .3 .35 1"/>
-  <site name="grasp_centre" pos="0.12 0 0.045" size="0.006"/>
-  <site name="pinch_centre" pos="0.173 0.025 0.11" size="0.006"/>
+  <site name="grasp_centre" pos="{_f(GRASP_CENTRE_M)}" size="0.006"/>
+  <site name="pinch_centre" pos="{_f(PINCH_CENTRE_M)}" size="0.006"/>
   {fingers}
   {thumb}
 </body>"""

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.world.blocks import BoxAndBlocks
 from services.robot.mjcf import build, site_pose
 
 SCENARIO = "reach_grasp_lift"  # whose reach postures place the objects
@@ -69,43 +70,6 @@ def objects_xml(objects: list[GraspObject]) -> str:
             f'friction="1.2 0.02 0.001"/></body>'
         )
     return "".join(parts)
-
-
-@dataclass(frozen=True)
-class BoxAndBlocks:
-    """The Box and Block Test's box (Mathiowetz et al. 1985: 53.7 × 25.4 × 8.5 cm, a 15.2 cm
-    partition across its middle, 2.5 cm wooden blocks), on the table where the pinch reach puts
-    the hand: its long side along y, the start compartment on +y (around the pinch cube's mark),
-    the far one on −y. Fewer blocks than the test's 150, one layer: each free body costs the
-    1 kHz physics step, and a person rarely moves more than ~80 in the minute."""
-
-    centre_xy: tuple[float, float] = (0.62, 0.22)
-    length_m: float = 0.537  # along y, both compartments
-    width_m: float = 0.254  # along x
-    wall_height_m: float = 0.085
-    partition_height_m: float = 0.152
-    wall_m: float = 0.01  # wall and partition thickness
-    cube_half_m: float = 0.0125
-    cube_mass_kg: float = 0.01
-    rows: int = 3  # rows × rows blocks in a grid in the start compartment
-    spacing_m: float = 0.045
-
-    @property
-    def table_top_m(self) -> float:
-        return 0.70
-
-    def far_side(self, pos: np.ndarray) -> bool:
-        """Inside the far compartment (past the partition, within the walls, below their top)."""
-        cx, cy = self.centre_xy
-        x, y, z = pos
-        return bool(abs(x - cx) < self.width_m / 2 and cy - self.length_m / 2 < y < cy - self.wall_m / 2
-                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
-
-    def start_side(self, pos: np.ndarray) -> bool:
-        cx, cy = self.centre_xy
-        x, y, z = pos
-        return bool(abs(x - cx) < self.width_m / 2 and cy + self.wall_m / 2 < y < cy + self.length_m / 2
-                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
 
 
 def box_and_blocks_objects(box: BoxAndBlocks) -> list[GraspObject]:

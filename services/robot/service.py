@@ -32,7 +32,7 @@ class RobotService(Service[RobotConfig]):
     config_type = RobotConfig
 
     def start(self) -> None:
-        self.sim = RobotSim()
+        self.sim = RobotSim(self.config.scene)
         self._lock = threading.Lock()
         self._target: JointTarget | None = None
         self._target_new = False
@@ -185,6 +185,8 @@ class RobotService(Service[RobotConfig]):
         when this machine drops physics steps, the object is still in the hand between the states
         before and after), and simulated time beside it (`*_sim_s`)."""
         sim = self.sim
+        if sim.scene != "default":  # the main job's outcome is about its cylinder and cube
+            return
         o = self.outcome
         sim_dt = 1.0 / self.config.state_rate_hz
         wall_dt = sim_dt if self._last_outcome_ns is None else min((now - self._last_outcome_ns) / 1e9, 1.0)

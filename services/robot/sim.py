@@ -40,8 +40,10 @@ def _span(index: np.ndarray) -> slice:
 
 
 class RobotSim:
-    def __init__(self) -> None:
-        self.model, self.objects = build_scene()
+    def __init__(self, scene: str = "default") -> None:
+        """`scene`: the main job's table ("default") or the Box and Block Test ("box_and_blocks")."""
+        self.scene = scene
+        self.model, self.objects = build_scene(scene)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = m.opt.timestep
@@ -236,6 +238,8 @@ class RobotSim:
         """Feed forward the weight of the object the hand holds, once it is off its support:
         the arm torques that carry m·g at the object's centre, through the palm's Jacobian."""
         name = HELD_OBJECT.get(gesture)
+        if name not in self.object_body:  # a scene without it (the Box and Block Test has no cylinder)
+            name = None
         held = name is not None and self.force_loop.closed and not self._supported(name)
         step = PAYLOAD_RAMP if held else -PAYLOAD_RAMP
         self.payload_share = min(max(self.payload_share + step, 0.0), 1.0)

@@ -1,0 +1,99 @@
+"""The Box and Block Test's box, and how the closed-loop operator carries a block over it (pure).
+
+The box (Mathiowetz et al. 1985) is one geometry for three parties: the robot builds it into its
+scene (services/robot/scene.py), the operator aims over it, and the test counts what lands in its
+far compartment (services/trials/bbt.py). A carry is a list of waypoints for the pinch centre (the
+point between thumb and index): above the block, down to it, pinch, lift straight up to the carry
+height, across the partition, release over the far compartment. The operator turns each into an
+arm posture (`common/kinematics.py`, the palm turned as in the main job's pinch) and reaches it
+the way it reaches any target: from what it sees, with corrective sub-movements.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class BoxAndBlocks:
+    """The Box and Block Test's box (Mathiowetz et al. 1985: 53.7 × 25.4 × 8.5 cm, a 15.2 cm
+    partition across its middle, 2.5 cm wooden blocks), on the table where the pinch reach puts
+    the hand: its long side along y, the start compartment on +y (around the pinch cube's mark),
+    the far one on −y. Fewer blocks than the test's 150, one layer: each free body costs the
+    1 kHz physics step, and a person rarely moves more than ~80 in the minute."""
+
+    centre_xy: tuple[float, float] = (0.62, 0.22)
+    length_m: float = 0.537  # along y, both compartments
+    width_m: float = 0.254  # along x
+    wall_height_m: float = 0.085
+    partition_height_m: float = 0.152
+    wall_m: float = 0.01  # wall and partition thickness
+    cube_half_m: float = 0.0125
+    cube_mass_kg: float = 0.01
+    rows: int = 3  # rows × rows blocks in a grid in the start compartment
+    spacing_m: float = 0.045
+
+    @property
+    def table_top_m(self) -> float:
+        return 0.70
+
+    def far_side(self, pos: np.ndarray) -> bool:
+        """Inside the far compartment (past the partition, within the walls, below their top)."""
+        cx, cy = self.centre_xy
+        x, y, z = pos
+        return bool(abs(x - cx) < self.width_m / 2 and cy - self.length_m / 2 < y < cy - self.wall_m / 2
+                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
+
+    def start_side(self, pos: np.ndarray) -> bool:
+        cx, cy = self.centre_xy
+        x, y, z = pos
+        return bool(abs(x - cx) < self.width_m / 2 and cy + self.wall_m / 2 < y < cy + self.length_m / 2
+                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class CarryConfig:
+    """Where the pinch centre goes on a carry (metres, world)."""
+
+    approach_m: float = 0.06  # above the block's centre before coming down on it
+    grip_above_m: float = 0.009  # the pinch centre this far above the block's centre: the index's
+    # tip sits ~1.9 cm below the pinch centre with the palm turned as in the main job's pinch
+    carry_z_m: float = 0.90  # the lift's height: the block's bottom ~4 cm over the partition
+    release_z_m: float = 0.86  # over the far compartment: the block falls a few cm
+    release_inset_m: float = 0.09  # the release point, this far from the partition into the far side
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One step of a carry: the pinch centre's goal (None: the hand stays), the hand's gesture."""
+
+    name: str
+    pinch_m: np.ndarray | None
+    gesture: str
+
+
+def carry_waypoints(block_m: np.ndarray, box: BoxAndBlocks, cfg: CarryConfig) -> list[Waypoint]:
+    """The waypoints of one carry of the block seen at `block_m` (its centre)."""
+    x, y, z = (float(v) for v in block_m)
+    cx, cy = box.centre_xy
+    drop = np.array(
+        [x if abs(x - cx) < box.width_m / 2 - 0.03 else cx, cy - cfg.release_inset_m, cfg.release_z_m]
+    )
+    return [
+        Waypoint("above", np.array([x, y, z + cfg.approach_m]), "open"),
+        Waypoint("down", np.array([x, y, z + cfg.grip_above_m]), "open"),
+        Waypoint("grip", None, "pinch"),
+        Waypoint("lift", np.array([x, y, cfg.carry_z_m]), "pinch"),
+        Waypoint("over", np.array([drop[0], drop[1], cfg.carry_z_m]), "pinch"),
+        Waypoint("lower", drop, "pinch"),
+        Waypoint("release", None, "open"),
+    ]
+
+
+def next_block(seen: dict[str, np.ndarray], box: BoxAndBlocks, skip: set[str]) -> str | None:
+    """The block to carry next: of those seen resting in the start compartment (and not given up
+    on), the one nearest the partition, then the lowest x (a person works from the near edge)."""
+    left = [(float(p[1]), float(p[0]), n) for n, p in seen.items() if n not in skip and box.start_side(p)]
+    return min(left)[2] if left else None
