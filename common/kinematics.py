@@ -69,10 +69,12 @@ def _rotation_error(r: np.ndarray, r_ref: np.ndarray) -> np.ndarray:
 
 def solve_site(target_m: np.ndarray, rotation_ref: np.ndarray, q_seed: np.ndarray,
                site_m: tuple[float, float, float] = PINCH_CENTRE_M, orientation_weight_m: float = 0.1,
-               damping: float = 0.01, iterations: int = 60, tol_m: float = 1e-4) -> tuple[np.ndarray, float]:  # fmt: skip
+               damping: float = 0.01, iterations: int = 60, tol_m: float = 1e-4) -> tuple[np.ndarray, float, float]:  # fmt: skip
     """The arm posture that puts `site_m` at `target_m` with the palm turned as `rotation_ref`
-    (damped least squares from `q_seed`, within the joint limits). Returns it and its position
-    error (m). The orientation counts as `orientation_weight_m` metres per radian."""
+    (damped least squares from `q_seed`, within the joint limits). Returns it, its position error
+    (m) and its orientation error (rad): within the joint limits a pose may be out of reach, and
+    the solver then trades one for the other. The orientation counts as `orientation_weight_m`
+    metres per radian."""
     q = np.clip(np.asarray(q_seed, dtype=float).copy(), JOINT_LIMITS_RAD[:, 0], JOINT_LIMITS_RAD[:, 1])
     target = np.asarray(target_m, dtype=float)
     eps = 1e-6
@@ -94,5 +96,5 @@ def solve_site(target_m: np.ndarray, rotation_ref: np.ndarray, q_seed: np.ndarra
             )
         step = jac.T @ np.linalg.solve(jac @ jac.T + damping**2 * np.eye(6), err)
         q = np.clip(q + step, JOINT_LIMITS_RAD[:, 0], JOINT_LIMITS_RAD[:, 1])
-    p, _ = site_pose(q, site_m)
-    return q, float(np.linalg.norm(target - p))
+    p, r = site_pose(q, site_m)
+    return q, float(np.linalg.norm(target - p)), float(np.linalg.norm(_rotation_error(r, rotation_ref)))

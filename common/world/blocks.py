@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.kinematics import solve_site
+
 
 @dataclass(frozen=True)
 class BoxAndBlocks:
@@ -58,8 +60,10 @@ class CarryConfig:
     """Where the pinch centre goes on a carry (metres, world)."""
 
     approach_m: float = 0.06  # above the block's centre before coming down on it
-    grip_above_m: float = 0.009  # the pinch centre this far above the block's centre: the index's
-    # tip sits ~1.9 cm below the pinch centre with the palm turned as in the main job's pinch
+    # the pinch centre this far above the block's centre: with the palm turned as in the main
+    # job's pinch its lower edge is 2.3 cm below the pinch centre, so 1.1 cm above the block's
+    # centre (0.2 cm under its top) is as low as the hand goes over the table
+    grip_above_m: float = 0.011
     carry_z_m: float = 0.90  # the lift's height: the block's bottom ~4 cm over the partition
     release_z_m: float = 0.86  # over the far compartment: the block falls a few cm
     release_inset_m: float = 0.09  # the release point, this far from the partition into the far side
@@ -97,3 +101,28 @@ def next_block(seen: dict[str, np.ndarray], box: BoxAndBlocks, skip: set[str]) -
     on), the one nearest the partition, then the lowest x (a person works from the near edge)."""
     left = [(float(p[1]), float(p[0]), n) for n, p in seen.items() if n not in skip and box.start_side(p)]
     return min(left)[2] if left else None
+
+
+@dataclass(frozen=True)
+class Posture:
+    """A waypoint as the arm posture that puts the pinch centre there (None: the arm stays)."""
+
+    name: str
+    joint_rad: np.ndarray | None
+    gesture: str
+    position_error_m: float = 0.0
+    orientation_error_rad: float = 0.0
+
+
+def carry_postures(waypoints: list[Waypoint], hand_rotation: np.ndarray, q_seed: np.ndarray) -> list[Posture]:
+    """Each waypoint's arm posture (inverse kinematics, the palm turned as `hand_rotation`), each
+    seeded with the one before: neighbouring waypoints get neighbouring postures, so a
+    sub-movement between them in joint space stays near the straight line between them."""
+    out, q = [], np.asarray(q_seed, dtype=float)
+    for wp in waypoints:
+        if wp.pinch_m is None:
+            out.append(Posture(wp.name, None, wp.gesture))
+            continue
+        q, pos_err, rot_err = solve_site(wp.pinch_m, hand_rotation, q)
+        out.append(Posture(wp.name, q, wp.gesture, pos_err, rot_err))
+    return out

@@ -35,3 +35,15 @@ def test_the_box_and_blocks_scene_keeps_the_robot_and_its_blocks_rest_in_the_sta
 def test_an_unknown_scene_is_refused_by_name():
     with pytest.raises(ValueError, match="box_and_blocks"):
         build_scene("bbt")
+
+
+def test_the_robot_steps_the_box_and_blocks_scene_through_every_gesture():
+    """The simulator's payload feed-forward looks up the held object by gesture; the BBT scene has
+    no cylinder, so a power grasp there must not look for it."""
+    from services.robot.sim import RobotSim
+
+    sim = RobotSim("box_and_blocks")
+    q = sim.q
+    for gesture in ("open", "power", "pinch", "rest"):
+        sim.advance(q, np.zeros(7), gesture, 3.0 if gesture in ("power", "pinch") else 0.0, nstep=10)
+    assert sim.scene == "box_and_blocks" and np.isfinite(sim.q).all() and "cube" in sim.object_body
