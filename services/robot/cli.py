@@ -38,6 +38,15 @@ def register(cli: CommandLine) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_robot)
 
+    p = cli.bench.add_parser(
+        "bbt-reach", help="can the hand carry a Box and Block Test block: contacts along each carry"
+    )
+    p.add_argument(
+        "--yaw-deg", type=float, default=0.0, help="the palm turned about the vertical from the pinch's"
+    )
+    p.add_argument("--json", action="store_true", help="every block's waypoints and contacts")
+    p.set_defaults(func=cmd_bench_bbt_reach)
+
     p = cli.top.add_parser("render", help="PNG frames of a recording's robot states (headless)")
     p.add_argument("file")
     p.add_argument("--out", help="folder for the frames (default: FILE_frames)")
@@ -156,6 +165,28 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     print(
         f"lifted {result['grasp']['lifted_m'] * 100:.1f} cm, crush guard trips {result['grasp']['crush_guard_trips']}"
     )
+    return 0
+
+
+def cmd_bench_bbt_reach(args: argparse.Namespace) -> int:
+    from services.robot.bbt_reach import clearance, step_cost
+
+    result = clearance(args.yaw_deg) | {"step_us": step_cost()}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(
+        f"palm yaw {args.yaw_deg:+.0f}°: {result['clear_blocks']}/{len(result['blocks'])} blocks with a clear carry"
+    )
+    for b in result["blocks"]:
+        first = next((s for s in b["steps"] if s["contacts"]), None)
+        if first is not None:
+            where = f"at '{first['waypoint']}': {', '.join(first['contacts'])}"
+        else:
+            where = "clear" if b["reached"] else "no contact, but a waypoint is out of reach with this palm"
+        print(f"  {b['block']:7s} {where}")
+    print("physics step, CPU µs per 1 ms (best of 2, alternated): "
+          + ", ".join(f"{k} {v}" for k, v in result["step_us"].items()))  # fmt: skip
     return 0
 
 
