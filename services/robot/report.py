@@ -67,7 +67,9 @@ def task_report(recording: str | Path) -> dict:
     if states:
         speed = np.abs(np.array([s.joint_vel_rad_s for s in states])) / np.array(VELOCITY_LIMIT_RAD_S)
         report.setdefault("tracking", {})["max_joint_speed_ratio"] = float(speed.max())
-    if states and phase_log:
+    if (
+        states and phase_log and "cylinder" in states[0].object_pos_m
+    ):  # the main job's objects (not the BBT's)
         truth = (np.array(hand_t), np.array(hand_f), hand_p) if hand_t else None
         report["cycles"] = cycle_outcomes(states, np.array(state_log_ns), phase_log, truth)
     if hand_t and intents:
