@@ -9,16 +9,34 @@ the monotonic offset is kept in the `myolink` metadata record so latency tools c
 from __future__ import annotations
 
 import json
+import struct
+import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import msgspec
-from mcap.writer import CompressionType, Writer
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    McapRecord,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 
 from common.clock import now_ns, wall_minus_monotonic_ns
 from common.errors import UserError
-from common.mcap_scan import ScannedChannel, ScannedMessage, ScannedMetadata, ScannedSchema, scan
+from common.mcap_scan import MAGIC, ScannedChannel, ScannedMessage, ScannedMetadata, ScannedSchema, scan
 from common.messages import json_schema
 from common.streams import TYPES_BY_NAME
 
@@ -26,8 +44,35 @@ METADATA_NAME = "myolink"
 PROFILE = "myolink"
 
 
+MESSAGE_RECORD_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
+MESSAGE_FIELDS_SIZE = 22  # a Message record's length without its data
+
+
+def _record(record: McapRecord) -> bytes:
+    """One record as the `mcap` package serialises it (for the records written once per chunk or
+    once per file)."""
+    builder = RecordBuilder()
+    record.write(builder)
+    return builder.end()
+
+
+def _message_index(channel_id: int, entries: list[int]) -> bytes:
+    """A MessageIndex record from a flat [log_time, offset, log_time, offset, ...] list."""
+    n = len(entries)
+    return struct.pack(f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel_id, 8 * n, *entries)
+
+
 class McapWriter:
-    """Appends messages to an MCAP file, flushing a chunk at least every `flush_interval_s`."""
+    """Appends messages to an MCAP file, flushing a chunk at least every `flush_interval_s`.
+
+    The records are the ones the `mcap` package's Writer writes, in the same order (schemas and
+    channels inside the chunk of their first message, a message index per channel after each
+    chunk, a summary with statistics and chunk, metadata and attachment indexes, CRCs on): with
+    the same `compression_level` the file is the same bytes (tests/test_mcap_io.py compares them).
+    What differs is the per-message path: a Message record is one `struct` pack appended to the
+    open chunk's buffer, and its index entry two list appends, where the package's Writer makes a
+    dataclass and several calls per field (~60 % of the recorder's write CPU on a live run).
+    """
 
     def __init__(
         self,
@@ -35,24 +80,57 @@ class McapWriter:
         *,
         flush_interval_s: float = 0.5,
         chunk_size: int = 512 * 1024,
+        compression_level: int = 3,
         info: dict[str, str] | None = None,
     ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")  # noqa: SIM115  (closed in close())
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile=PROFILE, library="myolink")
+        self._chunk_size = chunk_size
+        self._zstd = zstandard.ZstdCompressor(level=compression_level)
+        self._chunk = bytearray()  # the open chunk's uncompressed records
+        self._chunk_index: dict[int, list[int]] = {}  # channel -> [log_time, offset, ...] in the chunk
+        self._chunk_start_ns = self._chunk_end_ns = 0
+        self._chunk_messages = 0
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._schema_records: list[bytes] = []
+        self._channel_records: list[bytes] = []
+        self._channel_counts: dict[int, int] = {}  # in the order of each channel's first message
+        self._start_ns = self._end_ns = 0
+        self.count = 0
+        self._file.write(MAGIC)
+        self._file.write(_record(Header(profile=PROFILE, library="myolink")))
         self.wall_offset_ns = wall_minus_monotonic_ns()
         meta = {"wall_minus_monotonic_ns": str(self.wall_offset_ns), "clock": "CLOCK_MONOTONIC"}
         meta.update(info or {})
-        self._writer.add_metadata(METADATA_NAME, meta)
+        self._add_metadata(METADATA_NAME, meta)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._derived_seq: dict[int, int] = {}
         self._flush_interval_ns = int(flush_interval_s * 1e9)
         self._last_flush_ns = now_ns()
-        self.count = 0
         self._closed = False
+
+    def _add_metadata(self, name: str, data: dict[str, str]) -> None:
+        record = _record(Metadata(name=name, metadata=data))
+        self._metadata_indexes.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
+        self._file.write(record)
+
+    def _register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema_id = len(self._schema_records) + 1
+        record = _record(Schema(id=schema_id, data=data, encoding=encoding, name=name))
+        self._schema_records.append(record)
+        self._chunk += record
+        return schema_id
+
+    def _register_channel(self, topic: str, encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
+        channel_id = len(self._channel_records) + 1
+        record = _record(Channel(id=channel_id, topic=topic, message_encoding=encoding,
+                                 schema_id=schema_id, metadata=metadata))  # fmt: skip
+        self._channel_records.append(record)
+        self._chunk += record
+        return channel_id
 
     def _channel_id(self, key: str, type_name: str) -> int:
         cid = self._channels.get(key)
@@ -61,29 +139,52 @@ class McapWriter:
         sid = self._schemas.get(type_name)
         if sid is None:
             msg_type = TYPES_BY_NAME[type_name]
-            sid = self._writer.register_schema(
-                name=type_name, encoding="jsonschema", data=json.dumps(json_schema(msg_type)).encode()
-            )
+            sid = self._register_schema(type_name, "jsonschema", json.dumps(json_schema(msg_type)).encode())
             self._schemas[type_name] = sid
-        cid = self._writer.register_channel(
-            topic=key, message_encoding="json", schema_id=sid, metadata={"type": type_name}
-        )
+        cid = self._register_channel(key, "json", sid, {"type": type_name})
         self._channels[key] = cid
         return cid
+
+    def _add(self, cid: int, log_ns: int, publish_ns: int, data: bytes, seq: int) -> None:
+        """One Message record into the open chunk, indexed, counted."""
+        chunk = self._chunk
+        entries = self._chunk_index.get(cid)
+        if entries is None:
+            entries = self._chunk_index[cid] = []
+        entries.append(log_ns)
+        entries.append(len(chunk))
+        chunk += MESSAGE_RECORD_HEAD.pack(
+            Opcode.MESSAGE, MESSAGE_FIELDS_SIZE + len(data), cid, seq, log_ns, publish_ns
+        )
+        chunk += data
+        if self._chunk_messages:
+            if log_ns < self._chunk_start_ns:
+                self._chunk_start_ns = log_ns
+            elif log_ns > self._chunk_end_ns:
+                self._chunk_end_ns = log_ns
+        else:
+            self._chunk_start_ns = self._chunk_end_ns = log_ns
+        self._chunk_messages += 1
+        counts = self._channel_counts
+        counts[cid] = counts.get(cid, 0) + 1
+        if self.count:
+            if log_ns < self._start_ns:
+                self._start_ns = log_ns
+            elif log_ns > self._end_ns:
+                self._end_ns = log_ns
+        else:
+            self._start_ns = self._end_ns = log_ns
+        self.count += 1
+        if len(chunk) > self._chunk_size:
+            self._finish_chunk()
 
     def write(
         self, key: str, type_name: str, json_data: bytes, recv_ns: int, stamp_ns: int, seq: int
     ) -> None:
         """`recv_ns`/`stamp_ns` are monotonic; they are stored as Unix times."""
-        cid = self._channel_id(key, type_name)
-        self._writer.add_message(
-            channel_id=cid,
-            log_time=recv_ns + self.wall_offset_ns,
-            publish_time=stamp_ns + self.wall_offset_ns,
-            data=json_data,
-            sequence=seq & 0xFFFFFFFF,
-        )
-        self.count += 1
+        cid = self._channels.get(key) or self._channel_id(key, type_name)
+        wall = self.wall_offset_ns
+        self._add(cid, recv_ns + wall, stamp_ns + wall, json_data, seq & 0xFFFFFFFF)
 
     def write_derived(self, topic: str, schema, data: bytes, recv_ns: int) -> None:
         """A viewer channel (common/viewer.py: a ChannelSchema and its payload), marked `derived`
@@ -92,31 +193,88 @@ class McapWriter:
         if cid is None:
             sid = self._schemas.get(schema.name)
             if sid is None:
-                sid = self._schemas[schema.name] = self._writer.register_schema(
-                    name=schema.name, encoding=schema.schema_encoding, data=schema.data
+                sid = self._schemas[schema.name] = self._register_schema(
+                    schema.name, schema.schema_encoding, schema.data
                 )
-            cid = self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding=schema.encoding, schema_id=sid, metadata={"derived": "view"}
+            cid = self._channels[topic] = self._register_channel(
+                topic, schema.encoding, sid, {"derived": "view"}
             )
         seq = self._derived_seq.get(cid, 0)
         self._derived_seq[cid] = seq + 1
         t = recv_ns + self.wall_offset_ns
-        self._writer.add_message(
-            channel_id=cid, log_time=t, publish_time=t, data=data, sequence=seq & 0xFFFFFFFF
-        )
-        self.count += 1
+        self._add(cid, t, t, data, seq & 0xFFFFFFFF)
+
+    def _finish_chunk(self) -> None:
+        """The open chunk, compressed, then its message indexes (nothing if it holds no message)."""
+        if not self._chunk_messages:
+            return
+        data = bytes(self._chunk)
+        compressed = self._zstd.compress(data)
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=self._chunk_start_ns,
+                      message_end_time=self._chunk_end_ns, uncompressed_crc=zlib.crc32(data),
+                      uncompressed_size=len(data))  # fmt: skip
+        chunk_record = _record(chunk)
+        chunk_start = self._file.tell()
+        self._file.write(chunk_record)
+        index_start = chunk_start + len(chunk_record)
+        offsets, indexes = {}, []
+        for cid, entries in self._chunk_index.items():
+            offsets[cid] = index_start + sum(map(len, indexes))
+            indexes.append(_message_index(cid, entries))
+        self._file.write(b"".join(indexes))
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
+            chunk_start_offset=chunk_start, chunk_length=len(chunk_record), message_index_offsets=offsets,
+            message_index_length=sum(map(len, indexes)), compression="zstd",
+            compressed_size=len(compressed), uncompressed_size=len(data),
+        ))  # fmt: skip
+        self._chunk = bytearray()
+        self._chunk_index = {}
+        self._chunk_messages = 0
 
     def maybe_flush(self, now: int | None = None) -> None:
         now = now_ns() if now is None else now
         if now - self._last_flush_ns >= self._flush_interval_ns:
-            self._writer.flush()
+            self._finish_chunk()
+            self._file.flush()
             self._last_flush_ns = now
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        self._writer.finish()
+        self._finish_chunk()
+        self._file.write(_record(DataEnd(data_section_crc=0)))
+        summary_start = self._file.tell()
+        stats = Statistics(
+            attachment_count=0, channel_count=len(self._channel_records),
+            channel_message_counts=self._channel_counts, chunk_count=len(self._chunk_indexes),
+            message_count=self.count, message_end_time=self._end_ns, message_start_time=self._start_ns,
+            metadata_count=len(self._metadata_indexes), schema_count=len(self._schema_records),
+        )  # fmt: skip
+        groups = [
+            (Opcode.SCHEMA, self._schema_records),
+            (Opcode.CHANNEL, self._channel_records),
+            (Opcode.STATISTICS, [_record(stats)]),
+            (Opcode.CHUNK_INDEX, [_record(i) for i in self._chunk_indexes]),
+            (Opcode.ATTACHMENT_INDEX, []),
+            (Opcode.METADATA_INDEX, [_record(i) for i in self._metadata_indexes]),
+        ]
+        summary, offsets = bytearray(), []
+        for opcode, records in groups:
+            group = b"".join(records)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + len(summary),
+                                         group_length=len(group)))  # fmt: skip
+            summary += group
+        summary_offset_start = summary_start + len(summary)
+        for offset in offsets:
+            summary += _record(offset)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start),
+                         zlib.crc32(summary))  # fmt: skip
+        self._file.write(summary)
+        self._file.write(_record(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
+                                        summary_crc=crc)))  # fmt: skip
+        self._file.write(MAGIC)
         self._file.close()
 
 
