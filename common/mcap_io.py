@@ -44,6 +44,9 @@ METADATA_NAME = "myolink"
 PROFILE = "myolink"
 
 
+# zstd level 1 took ~30 % less of the recorder's write CPU than 3 (the mcap package's default) and
+# left a 66 s recording ~1.5 % smaller (docs/results.md, 2026-12-18 evening)
+DEFAULT_ZSTD_LEVEL = 1
 MESSAGE_RECORD_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
 MESSAGE_FIELDS_SIZE = 22  # a Message record's length without its data
 
@@ -68,7 +71,7 @@ class McapWriter:
     The records are the ones the `mcap` package's Writer writes, in the same order (schemas and
     channels inside the chunk of their first message, a message index per channel after each
     chunk, a summary with statistics and chunk, metadata and attachment indexes, CRCs on): with
-    the same `compression_level` the file is the same bytes (tests/test_mcap_io.py compares them).
+    `compression_level=3` the file is the same bytes (tests/test_mcap_io.py compares them).
     What differs is the per-message path: a Message record is one `struct` pack appended to the
     open chunk's buffer, and its index entry two list appends, where the package's Writer makes a
     dataclass and several calls per field (~60 % of the recorder's write CPU on a live run).
@@ -80,7 +83,7 @@ class McapWriter:
         *,
         flush_interval_s: float = 0.5,
         chunk_size: int = 512 * 1024,
-        compression_level: int = 3,
+        compression_level: int = DEFAULT_ZSTD_LEVEL,
         info: dict[str, str] | None = None,
     ) -> None:
         self.path = Path(path)

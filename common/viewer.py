@@ -81,23 +81,23 @@ def _foxglove_schema(name: str) -> ChannelSchema:
 
 def derived(key: str, msg: Message, log_time_ns: int) -> list[tuple[str, ChannelSchema, bytes]]:
     """The viewer channels made from one message: [(topic, schema, payload)]."""
-    rig, _ = keys.stream_of(key)
-    if isinstance(msg, EmgBlock):
-        samples = msg.samples.to_numpy().astype(np.float64)
-        # what .mean(axis=0) computes (a sum row after row, then one division), without its
-        # Python wrapper: a third of this channel's cost on 5×8 blocks, the same bits
-        mean_square = np.add.reduce(samples * samples, axis=0) / samples.shape[0]
-        rms = np.sqrt(mean_square).round(6).tolist()
-        return [
-            (keys.key(rig, EMG_VIEW), _emg_schema(), msgspec.json.encode(EmgRms(msg.header.stamp_ns, rms)))
-        ]
-    if isinstance(msg, RobotScene):
-        return _scene(rig, msg, log_time_ns)
-    if isinstance(msg, LogRecord):
-        return [_log(rig, msg, log_time_ns)]
-    if isinstance(msg, ProsthesisState) and msg.joints_mm:
-        return [_prosthesis(rig, msg, log_time_ns)]
-    return []
+    make = _DERIVED_BY_TYPE.get(type(msg))
+    return make(keys.stream_of(key)[0], msg, log_time_ns) if make is not None else []
+
+
+def has_views(msg_type: type) -> bool:
+    """Whether messages of this type make viewer channels (most do not: the recorder asks once
+    per type instead of calling `derived` for each of its ~1000 messages a second)."""
+    return msg_type in _DERIVED_BY_TYPE
+
+
+def _emg(rig: str, msg: EmgBlock, _t_ns: int) -> list[tuple[str, ChannelSchema, bytes]]:
+    samples = msg.samples.to_numpy().astype(np.float64)
+    # what .mean(axis=0) computes (a sum row after row, then one division), without its
+    # Python wrapper: a third of this channel's cost on 5×8 blocks, the same bits
+    mean_square = np.add.reduce(samples * samples, axis=0) / samples.shape[0]
+    rms = np.sqrt(mean_square).round(6).tolist()
+    return [(keys.key(rig, EMG_VIEW), _emg_schema(), msgspec.json.encode(EmgRms(msg.header.stamp_ns, rms)))]
 
 
 def _timestamp(t_ns: int):
@@ -157,10 +157,12 @@ def _scene(rig: str, msg: RobotScene, t_ns: int) -> list[tuple[str, ChannelSchem
     ]
 
 
-def _prosthesis(rig: str, msg: ProsthesisState, t_ns: int) -> tuple[str, ChannelSchema, bytes]:
+def _prosthesis(rig: str, msg: ProsthesisState, t_ns: int) -> list[tuple[str, ChannelSchema, bytes]]:
     """Each phalanx a box between its joints, the fingers side by side in the x-z plane."""
     import foxglove.messages as fm
 
+    if not msg.joints_mm:
+        return []
     ox, oy, oz = PROSTHESIS_ORIGIN_M
     cubes = []
     for i, points in enumerate(msg.joints_mm):
@@ -177,16 +179,21 @@ def _prosthesis(rig: str, msg: ProsthesisState, t_ns: int) -> tuple[str, Channel
                 fm.CubePrimitive(pose=pose, size=fm.Vector3(x=length, y=0.014, z=0.014), color=color)
             )
     entity = fm.SceneEntity(timestamp=_timestamp(t_ns), frame_id="world", id="prosthesis", cubes=cubes)
-    return (
-        keys.key(rig, PROSTHESIS_VIEW),
-        _foxglove_schema("SceneUpdate"),
-        fm.SceneUpdate(entities=[entity]).encode(),
-    )
+    return [
+        (
+            keys.key(rig, PROSTHESIS_VIEW),
+            _foxglove_schema("SceneUpdate"),
+            fm.SceneUpdate(entities=[entity]).encode(),
+        )
+    ]
 
 
-def _log(rig: str, msg: LogRecord, t_ns: int) -> tuple[str, ChannelSchema, bytes]:
+def _log(rig: str, msg: LogRecord, t_ns: int) -> list[tuple[str, ChannelSchema, bytes]]:
     import foxglove.messages as fm
 
     log = fm.Log(timestamp=_timestamp(t_ns), level=getattr(fm.LogLevel, LOG_LEVELS.get(msg.level, "Unknown")), message=msg.message,
                  name=f"{msg.service}: {msg.logger}", file=msg.file, line=msg.line)  # fmt: skip
-    return keys.key(rig, LOG_VIEW), _foxglove_schema("Log"), log.encode()
+    return [(keys.key(rig, LOG_VIEW), _foxglove_schema("Log"), log.encode())]
+
+
+_DERIVED_BY_TYPE = {EmgBlock: _emg, RobotScene: _scene, LogRecord: _log, ProsthesisState: _prosthesis}

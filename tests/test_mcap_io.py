@@ -88,7 +88,7 @@ def the_package_s(records: list[tuple], wall_offset_ns: int) -> bytes:
 
 def test_the_writer_writes_the_bytes_the_mcap_package_s_writer_writes(tmp_path):
     records = feed()
-    w = ours(tmp_path / "ours.mcap", records)
+    w = ours(tmp_path / "ours.mcap", records, compression_level=3)  # zstandard's default, as the package
     data = (tmp_path / "ours.mcap").read_bytes()
     assert data.count(b"zstd") > 20  # several chunks, or the comparison proves little
     assert data == the_package_s(records, w.wall_offset_ns)

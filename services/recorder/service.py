@@ -33,7 +33,10 @@ class RecorderService(Service[RecorderConfig]):
         )
         path = self.config.out.format(time=time.strftime("%Y%m%d-%H%M%S"), rig=self.bus.rig)
         self.writer = McapWriter(
-            path, flush_interval_s=self.config.flush_interval_s, info={"rig": self.bus.rig}
+            path,
+            flush_interval_s=self.config.flush_interval_s,
+            compression_level=self.config.zstd_level,
+            info={"rig": self.bus.rig},
         )
         self.log.info(
             "recording %s into %s",
@@ -74,11 +77,13 @@ class RecorderService(Service[RecorderConfig]):
 
     def _write_pending(self) -> None:
         counters, writer, clock_of = self.bus.counters, self.writer, self.bus.clocks.get
-        decode, with_views = any_decoder.decode, self.config.viewer_channels
+        decode, encode, with_views = any_decoder.decode, msgspec.json.encode, self.config.viewer_channels
+        write, write_derived, has_views = writer.write, writer.write_derived, viewer.has_views
+        queue = self._queue
         received = written = 0
         try:
-            while self._queue:
-                key, payload, recv_ns = self._queue.popleft()
+            while queue:
+                key, payload, recv_ns = queue.popleft()
                 received += 1
                 try:
                     msg = decode(unframe(payload))
@@ -93,11 +98,12 @@ class RecorderService(Service[RecorderConfig]):
                 # known, the receive time), so a viewer's timeline is right across hosts
                 source = clock_of(h.hops[0].service) if h.hops else None
                 stamp = h.stamp_ns - source.offset_at(recv_ns) if source is not None else recv_ns
-                writer.write(key, type(msg).__name__, msgspec.json.encode(msg), recv_ns, stamp, h.seq)
+                msg_type = type(msg)
+                write(key, msg_type.__name__, encode(msg), recv_ns, stamp, h.seq)
                 written += 1
-                if with_views:
+                if with_views and has_views(msg_type):
                     for topic, schema, data in viewer.derived(key, msg, recv_ns + writer.wall_offset_ns):
-                        writer.write_derived(topic, schema, data, recv_ns)
+                        write_derived(topic, schema, data, recv_ns)
         finally:  # counted once per batch, not twice per message
             if received:
                 counters.add("received", received)
