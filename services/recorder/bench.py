@@ -44,8 +44,11 @@ def _digest(path: Path) -> tuple[str, int]:
     return h.hexdigest()[:16], n
 
 
-def run_recorder_bench(recording: str, messages: int = 20_000, repeats: int = 3) -> dict:
-    """CPU µs per recorded message through RecorderService._write_pending, median of repeats."""
+def run_recorder_bench(
+    recording: str, messages: int = 20_000, repeats: int = 3, zstd_level: int | None = None
+) -> dict:
+    """CPU µs per recorded message through RecorderService._write_pending, median of repeats, and
+    the file's size (`zstd_level`: the writer's own default when None, which older checkouts need)."""
     from common import viewer
     from common.health import Counters
     from common.mcap_io import McapWriter
@@ -60,19 +63,21 @@ def run_recorder_bench(recording: str, messages: int = 20_000, repeats: int = 3)
         msg = any_decoder.decode(unframe(payload))
         by_type[type(msg).__name__].append((key, msg))
     derived_us: dict[str, list[float]] = collections.defaultdict(list)
-    per_message_us, digests, written = [], set(), set()
+    per_message_us, digests, written, file_bytes = [], set(), set(), set()
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
             svc = RecorderService.__new__(RecorderService)  # its write path, without a bus
             svc.config = RecorderConfig()
             svc.bus = SimpleNamespace(counters=Counters(), clocks={}, reject=lambda *a: None)
-            svc.writer = McapWriter(Path(tmp) / f"{r}.mcap")
+            level = {} if zstd_level is None else {"compression_level": zstd_level}
+            svc.writer = McapWriter(Path(tmp) / f"{r}.mcap", **level)
             svc.writer.wall_offset_ns = 0  # Unix times would differ run to run, and so the digest
             svc._queue = collections.deque(payloads)
             t0 = time.process_time()
             svc._write_pending()
             svc.writer.close()
             per_message_us.append((time.process_time() - t0) * 1e6 / len(payloads))
+            file_bytes.add(svc.writer.path.stat().st_size)
             digest, n = _digest(svc.writer.path)
             for type_name, msgs in by_type.items():  # the viewer channels alone, per message type
                 t0 = time.process_time()
@@ -91,6 +96,7 @@ def run_recorder_bench(recording: str, messages: int = 20_000, repeats: int = 3)
         "derived_cpu_us_per_message": {
             t: round(statistics.median(v), 1) for t, v in sorted(derived_us.items()) if len(by_type[t]) >= 100
         },
+        "file_bytes": sorted(file_bytes),
         "digest": sorted(digests),
     }
 
@@ -100,9 +106,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("recording", help="an MCAP written by the recorder (runs/<time>/recording.mcap)")
     p.add_argument("--messages", type=int, default=20_000)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--zstd-level", type=int, help="the chunks' zstd level (default: the writer's)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    result = run_recorder_bench(args.recording, args.messages, args.repeats)
+    result = run_recorder_bench(args.recording, args.messages, args.repeats, args.zstd_level)
     print(json.dumps(result) if args.json else "\n".join(f"{k}: {v}" for k, v in result.items()))
     return 0
 

@@ -19,6 +19,7 @@ def register(cli: CommandLine) -> None:
     p.add_argument("recording", help="an MCAP the recorder wrote (runs/<time>/recording.mcap)")
     p.add_argument("--messages", type=int, default=20_000, help="its first N messages")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--zstd-level", type=int, help="the chunks' zstd level (default: the recorder's)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_recorder)
 
@@ -30,6 +31,8 @@ def cmd_bench_recorder(args: argparse.Namespace) -> int:
     if args.messages < 1 or args.repeats < 1:
         raise UserError("--messages and --repeats must be ≥ 1")
     flags = [f"--messages={args.messages}", f"--repeats={args.repeats}"] + (["--json"] if args.json else [])
+    if args.zstd_level is not None:
+        flags.append(f"--zstd-level={args.zstd_level}")
     return main([args.recording, *flags])
 
 
