@@ -1,4 +1,4 @@
-"""The prosthesis's commands (`eval prosthesis`) and its part of the `myolink up` summary."""
+"""The prosthesis's commands (`eval prosthesis`, `bench prosthesis`) and its part of the `myolink up` summary."""
 
 from __future__ import annotations
 
@@ -32,6 +32,12 @@ def register(cli: CommandLine) -> None:
     p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_prosthesis)
+
+    p = cli.bench.add_parser("prosthesis", help="the prosthesis service's CPU per 10 ms step, per part")
+    p.add_argument("--seconds", type=float, default=10.0, help="hand time per scenario (idle, grasp)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_prosthesis)
 
 
 def report(summary: dict) -> dict:
@@ -120,4 +126,24 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
         print(f"{wins}MPC solve p50 {ms['p50']:.3f} ms, "
               f"p99 {ms['p99']:.3f} ms (CPU time p50 {cpu['p50']:.3f}, p99 {cpu['p99']:.3f} ms)")  # fmt: skip
     print(f"plot: {result['plot']}")
+    return 0
+
+
+def cmd_bench_prosthesis(args: argparse.Namespace) -> int:
+    from services.prosthesis.bench import PARTS, run_prosthesis_bench
+
+    if not args.seconds > 0:
+        raise UserError(f"--seconds {args.seconds}: must be above 0")
+    result = run_prosthesis_bench(args.seconds, args.seed)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(
+        f"prosthesis service, {result['unit']} ({args.seconds:g} s of hand time per scenario, seed {args.seed}):"
+    )
+    print(f"{'scenario':<9} {'step':>8} " + " ".join(f"{p:>11}" for p in PARTS) + f" {'% of a core':>12}")
+    for scenario in ("idle", "grasp"):
+        r = result[scenario]
+        print(f"{scenario:<9} {r['step']:>8.1f} " + " ".join(f"{r[p]:>11.1f}" for p in PARTS)
+              + f" {r['core_pct_at_100_hz']:>12.2f}")  # fmt: skip
     return 0

@@ -111,7 +111,6 @@ class FingerController:
 
     def step(self, target_n: float, x_mm: float, pressures_n: np.ndarray) -> float:
         """The cylinder command (mm) for this control period."""
-        force = float(pressures_n.sum())
         if target_n <= 0.0:
             self.phase, self.fault = "open", ""
             self.u = 0.0
@@ -120,10 +119,13 @@ class FingerController:
         elif self._sensor_fault(x_mm, pressures_n):
             self.phase = "fault"
             self.u = x_mm
-        elif self.phase == "open" or (self.phase == "approach" and force < self.p.contact_n):
+        elif self.phase == "open" or (
+            self.phase == "approach" and float(pressures_n.sum()) < self.p.contact_n
+        ):
             self.phase = "approach"
             self.u = min(x_mm + self.p.approach_mm_s * CONTROL_DT_S / (1 - self.a), self.cyl.stroke_mm)
         else:
+            force = float(pressures_n.sum())
             if self.phase == "approach":  # first contact: the previous position had no force
                 self.phase = "track"
                 self.x_contact = self._x_prev

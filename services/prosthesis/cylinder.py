@@ -38,7 +38,7 @@ class CylinderSpec:
 class Cylinders:
     """All of a hand's cylinders. The state is per finger in plain floats: the plant steps them
     ten times per control period and numpy's per-call cost on five values was most of that
-    (`step_one` is that inner step; `step` the same for every finger, with arrays)."""
+    (`step_all` is that inner step on lists; `step` the same with arrays)."""
 
     def __init__(self, specs: list[CylinderSpec], drive: CylinderDriveConfig | None = None) -> None:
         self.specs = specs
@@ -71,43 +71,54 @@ class Cylinders:
 
     def step(self, u: np.ndarray, dt_s: float, load_n: np.ndarray | None = None) -> np.ndarray:
         """Move the rods towards the commands for dt_s; returns the rod positions (mm)."""
-        for i, ui in enumerate(np.asarray(u, dtype=float).tolist()):
-            self.step_one(i, ui, dt_s, None if load_n is None else float(load_n[i]))
+        loads = [None] * len(self.specs) if load_n is None else np.asarray(load_n, dtype=float).tolist()
+        self.step_all(np.asarray(u, dtype=float).tolist(), dt_s, loads)
         return self.x
 
-    def step_one(self, i: int, u: float, dt_s: float, load_n: float | None = None) -> float:
-        """One rod towards its command for dt_s; returns its finger linkage's position (mm)."""
+    def step_all(self, u: list[float], dt_s: float, loads: list[float | None]) -> list[float]:
+        """Every rod towards its command for dt_s, each under its finger's load (None: unloaded);
+        returns the finger linkages' positions (mm). One call per 1 ms step: the plant's inner loop."""
         gains, max_moves = self._per_dt.get(dt_s) or self._constants(dt_s)
-        stroke = self._stroke[i]
-        u = stroke if u > stroke else (u if u > 0.0 else 0.0)
-        x = self._x[i]
-        error = u - x
-        max_move = max_moves[i]
-        move = error * gains[i]
-        move = max_move if move > max_move else (-max_move if move < -max_move else move)
-        if self._sticks:
-            d = self.drive
-            breakaway = d.stiction_mm + d.stiction_mm_per_n * (0.0 if load_n is None else max(load_n, 0.0))
-            moving = abs(error) >= self._deadband[i] if self._moving[i] else abs(error) > breakaway
-            self._moving[i] = moving
-            if not moving:
+        xs, vs, fingers, movings = self._x, self._v, self._finger, self._moving
+        sticks, d, backlash = self._sticks, self.drive, self.drive.backlash_mm
+        out = []
+        for i, ui in enumerate(u):
+            stroke = self._stroke[i]
+            ui = stroke if ui > stroke else (ui if ui > 0.0 else 0.0)
+            x = xs[i]
+            error = ui - x
+            max_move = max_moves[i]
+            move = error * gains[i]
+            move = max_move if move > max_move else (-max_move if move < -max_move else move)
+            load = loads[i]
+            if sticks:  # max(a, b) as `b if b > a else a`: the same value, without the call
+                breakaway = d.stiction_mm + d.stiction_mm_per_n * (
+                    0.0 if load is None else (0.0 if load < 0.0 else load)
+                )
+                moving = abs(error) >= self._deadband[i] if movings[i] else abs(error) > breakaway
+                movings[i] = moving
+                if not moving:
+                    move = 0.0
+            elif abs(error) < self._deadband[i]:
                 move = 0.0
-        elif abs(error) < self._deadband[i]:
-            move = 0.0
-        x += move
-        x = self._x[i] = stroke if x > stroke else (x if x > 0.0 else 0.0)
-        self._v[i] = move / dt_s
-        finger = self._finger[i] = self._linkage(x, self._finger[i], load_n)
-        return finger
-
-    def _linkage(self, x: float, finger: float, load_n: float | None) -> float:
-        b = self.drive.backlash_mm
-        if b <= 0:
-            return x
-        if load_n is not None and load_n > 0:
-            return max(x - b, 0.0)  # loaded: on the rod's flank
-        centre, half = x - 0.5 * b, 0.5 * b  # the play operator (sensors.play) on one value
-        return max(min(max(finger, centre - half), centre + half), 0.0)
+            x += move
+            x = xs[i] = stroke if x > stroke else (x if x > 0.0 else 0.0)
+            vs[i] = move / dt_s
+            if backlash <= 0:
+                finger = x
+            elif load is not None and load > 0:  # loaded: on the rod's flank
+                finger = x - backlash
+                finger = 0.0 if finger < 0.0 else finger
+            else:  # the play operator (sensors.play) on one value
+                centre, half = x - 0.5 * backlash, 0.5 * backlash
+                low, high = centre - half, centre + half
+                finger = fingers[i]
+                finger = low if low > finger else finger
+                finger = high if high < finger else finger  # min(a, b) is `b if b < a else a`
+                finger = 0.0 if finger < 0.0 else finger
+            fingers[i] = finger
+            out.append(finger)
+        return out
 
     def _constants(self, dt_s: float) -> tuple[list[float], list[float]]:
         """The step's gain and speed limit for a time step, computed once (the plant steps at 1 kHz)."""

@@ -34,8 +34,10 @@ class HandController:
         return np.array([share if n in active else 0.0 for n in self.names])
 
     def step(self, targets_n: np.ndarray, x_mm: np.ndarray, pressures_n: np.ndarray) -> np.ndarray:
-        return np.array([f.step(float(t), float(x), p)
-                         for f, t, x, p in zip(self.fingers, targets_n, x_mm, pressures_n, strict=True)])  # fmt: skip
+        targets, xs = np.asarray(targets_n, dtype=float).tolist(), np.asarray(x_mm, dtype=float).tolist()
+        return np.array(
+            [f.step(t, x, p) for f, t, x, p in zip(self.fingers, targets, xs, pressures_n, strict=True)]
+        )
 
     @property
     def phases(self) -> list[str]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -60,6 +61,7 @@ def _crank_pin_angle(g: FingerGeometry, rod_mm: float) -> float:
     return math.atan2(by, bx) + gamma  # the pin sits on the upper branch, moving towards the palm
 
 
+@lru_cache(maxsize=32)
 def _rest_rod_mm(g: FingerGeometry) -> float:
     """Rod length with the finger straight: the pin at its rest position (−90° + 30° from +x)."""
     pin = g.crank_mm * np.array([math.cos(math.radians(60.0)), math.sin(math.radians(60.0))])
@@ -68,13 +70,17 @@ def _rest_rod_mm(g: FingerGeometry) -> float:
 
 def mcp_angle(g: FingerGeometry, x_mm: float | np.ndarray) -> np.ndarray:
     """MCP flexion (rad) for cylinder displacement x: zero through the free travel, then monotone."""
-    x = np.clip(np.asarray(x_mm, dtype=float), 0.0, g.stroke_mm)
-    engaged = np.maximum(x - g.free_travel_mm, 0.0)
+    x = np.asarray(x_mm, dtype=float)
+    return np.array([_mcp_angle_one(g, v) for v in x.ravel().tolist()]).reshape(x.shape)
+
+
+def _mcp_angle_one(g: FingerGeometry, x_mm: float) -> float:
+    """mcp_angle for one displacement, in plain floats (the plant tabulates 1600 of them per finger)."""
+    x = min(max(x_mm, 0.0), g.stroke_mm)  # np.clip's order: max, then min
+    engaged = max(x - g.free_travel_mm, 0.0)
     rest = _rest_rod_mm(g)
-    rest_angle = _crank_pin_angle(g, rest)
     # the rod lengthens as it extends; the pin turns about the MCP, so the finger flexes
-    out = np.array([rest_angle - _crank_pin_angle(g, rest - e) for e in np.atleast_1d(engaged)])
-    return out.reshape(x.shape)
+    return _crank_pin_angle(g, rest) - _crank_pin_angle(g, rest - engaged)
 
 
 def four_bar_output(theta_crank: float, links: tuple[float, float, float, float] = FOUR_BAR_MM) -> float:
@@ -105,7 +111,7 @@ def pip_angle(mcp_rad: float) -> float:
 
 def joint_angles(g: FingerGeometry, x_mm: float) -> tuple[float, ...]:
     """Free (unloaded) joint angles for a cylinder displacement: (MCP, PIP[, DIP])."""
-    mcp = float(mcp_angle(g, x_mm))
+    mcp = _mcp_angle_one(g, float(x_mm))
     pip = pip_angle(mcp)
     if g.has_dip:
         return mcp, pip, g.dip_coupling * pip

@@ -51,10 +51,14 @@ class Readings:
     pressure_n: np.ndarray  # (fingers, 3) one sensor per phalanx; the thumb's third is always 0
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0)
-    return float(np.linalg.norm(p - (a + t * ab)))
+def _segment_distance(p: list[float], a: list[float], b: list[float]) -> float:
+    """Distance of p from the segment a–b, in plain floats with numpy's operations in its order
+    (dot, clip, norm): the depth tables hold 5 × 3 × 1600 of them, built at every start."""
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    t = ((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / (abx * abx + aby * aby)
+    t = min(max(t, 0.0), 1.0)
+    dx, dy = p[0] - (a[0] + t * abx), p[1] - (a[1] + t * aby)
+    return math.sqrt(dx * dx + dy * dy)
 
 
 @lru_cache(maxsize=64)
@@ -62,11 +66,13 @@ def depth_table(finger: FingerGeometry, radius_mm: float, centre_mm: tuple[float
     """(3, n) signed penetration (mm, < 0: a gap) of each phalanx's palmar surface into a circular
     section, for x = 0, 0.01, … stroke."""
     xs = np.arange(0.0, finger.stroke_mm + X_STEP_MM / 2, X_STEP_MM)
-    centre = np.array(centre_mm)
+    centre = [float(v) for v in centre_mm]
     out = np.full((MAX_PHALANGES, len(xs)), -DEEP_GAP_MM)
-    for i, x in enumerate(xs):
-        for j, (a, b) in enumerate(phalanx_segments(finger, joint_angles(finger, float(x)))):
-            out[j, i] = radius_mm + finger.thickness_mm / 2 - _segment_distance(centre, a, b)
+    for i, x in enumerate(xs.tolist()):
+        for j, (a, b) in enumerate(phalanx_segments(finger, joint_angles(finger, x))):
+            out[j, i] = (
+                radius_mm + finger.thickness_mm / 2 - _segment_distance(centre, a.tolist(), b.tolist())
+            )
     out = np.maximum(out, -DEEP_GAP_MM)
     return np.maximum.accumulate(out, axis=1)  # the object stops the finger: no exit
 
@@ -179,66 +185,87 @@ class ProstheticHand:
         table = self._depth_and_slope[self._rows, i0]  # (n, 2, 3): depth at i0, slope to i0 + 1
         return table[:, 0] + table[:, 1] * (pos - i0)[:, None]
 
-    def _physics(self, u: list[float]) -> None:
-        """One 1 ms step: cylinders, contacts, the object's and the fingers' motion, sensors."""
+    def _physics(self, u: list[float], steps: int = 1) -> None:
+        """`steps` 1 ms steps under the same commands: cylinders, contacts, the object's and the
+        fingers' motion, sensors. The loop's constants are looked up once per call (100 Hz), not
+        once per 1 ms step."""
         dt = PHYSICS_DT_S
+        per_s = 1.0 / PHYSICS_DT_S
         o = self.obj
         relax_gain, relax, damping = dt / o.relax_s, o.relax, self._damping
-        moves = self._motion or self._flexes
+        moving, flexes = self._motion, self._flexes
+        moves = moving or flexes
         grid, pad, distal, last = self._grid, self._pad_list, self._distal_list, self._last_step
-        cylinders, tables = self.cylinders, self._tables
-        drive, contact_c = [], []
-        for f, c in enumerate(self._contact):
-            finger = cylinders.step_one(f, u[f], dt, c[0] + c[1] + c[2])
-            shift = self._offsets[f] + self._wander[f] - self._shift[f] - self._flex[f]
-            pos = (finger if finger > 0.0 else 0.0) / X_STEP_MM  # max/min as expressions: half the cost
-            i0 = int(pos)
-            i0 = i0 if i0 < last else last
-            depths, slopes = tables[f][i0]
-            frac = pos - i0
-            prev, state, dip = self._prev[f], self._relax[f], self._dips[f]
-            finger_n = touching = 0.0
-            for j in range(MAX_PHALANGES):
-                d = depths[j] + slopes[j] * frac + shift
-                d = d if d > 0.0 else 0.0
-                elastic = _interp(d, grid, distal if j == 2 and dip else pad)
-                rate = (d - prev[j]) * (1.0 / PHYSICS_DT_S)
-                prev[j] = d
-                state[j] += relax_gain * (elastic - state[j])
-                impact = elastic * (1.0 + damping * rate)  # objects.hunt_crossley, on one value
-                force = (impact if impact > 0.0 else 0.0) - relax * state[j]
-                c[j] = force if d > 0 and force > 0.0 else 0.0
-                finger_n += c[j]
-                touching += elastic if d > 0 else 0.0
-            if moves:
-                # the contact's Hunt–Crossley damping acts on the object's and the finger's motion
-                # too: taken implicitly (with their own damping), else a hard squeeze makes the step
-                # unstable; `own` is what finger_n already holds of it
-                contact_c.append(damping * touching)
-                drive.append(finger_n + contact_c[f] * (self._shift_v[f] + self._flex_v[f]))
-        if self._motion:
-            k, c = self._hold
-            m = self._motion_mass
-            mean = 0.0
-            for v in drive:
-                mean += v
-            mean /= len(drive)
-            for f, v in enumerate(drive):
-                self._shift_v[f] = (self._shift_v[f] + dt * ((v - mean) - k * self._shift[f]) / m) / (
-                    1.0 + dt * (c + contact_c[f]) / m
-                )
-                self._shift[f] += dt * self._shift_v[f]
-        if self._flexes:
-            k, c = self._flex_params
-            m = self._flex_mass
-            for f, v in enumerate(drive):
-                self._flex_v[f] = (self._flex_v[f] + dt * (v - k * self._flex[f]) / m) / (
-                    1.0 + dt * (c + contact_c[f]) / m
-                )
-                self._flex[f] += dt * self._flex_v[f]
-        self.time_s += dt
-        if self._sensors.due(self.time_s):
-            self._sensors.update(self.time_s, self.contact_n)
+        tables, offsets, dips = self._tables, self._offsets, self._dips
+        contacts, prevs, relaxes = self._contact, self._prev, self._relax
+        shifts, shift_vs, flexs, flex_vs, wander = (
+            self._shift,
+            self._shift_v,
+            self._flex,
+            self._flex_v,
+            self._wander,
+        )
+        n = len(contacts)
+        hold_k, hold_c = self._hold
+        hold_m = self._motion_mass
+        flex_k, flex_c = self._flex_params
+        flex_m = self._flex_mass
+        sensors = self._sensors
+        step_cylinders = self.cylinders.step_all
+        for _ in range(steps):
+            fingers = step_cylinders(u, dt, [c[0] + c[1] + c[2] for c in contacts])
+            drive, contact_c = [], []
+            for f in range(n):
+                c = contacts[f]
+                finger = fingers[f]
+                shift = offsets[f] + wander[f] - shifts[f] - flexs[f]
+                pos = (finger if finger > 0.0 else 0.0) / X_STEP_MM  # max/min as expressions: half the cost
+                i0 = int(pos)
+                i0 = i0 if i0 < last else last
+                depths, slopes = tables[f][i0]
+                frac = pos - i0
+                prev, state, dip = prevs[f], relaxes[f], dips[f]
+                finger_n = touching = 0.0
+                for j in range(MAX_PHALANGES):
+                    d = depths[j] + slopes[j] * frac + shift
+                    table = distal if j == 2 and dip else pad
+                    if d > 0.0:
+                        elastic = _interp(d, grid, table)
+                    else:  # no contact: _interp(0.0) is the table's first value, without the call
+                        d, elastic = 0.0, table[0]
+                    rate = (d - prev[j]) * per_s
+                    prev[j] = d
+                    state[j] += relax_gain * (elastic - state[j])
+                    impact = elastic * (1.0 + damping * rate)  # objects.hunt_crossley, on one value
+                    force = (impact if impact > 0.0 else 0.0) - relax * state[j]
+                    c[j] = force if d > 0 and force > 0.0 else 0.0
+                    finger_n += c[j]
+                    touching += elastic if d > 0 else 0.0
+                if moves:
+                    # the contact's Hunt–Crossley damping acts on the object's and the finger's
+                    # motion too: taken implicitly (with their own damping), else a hard squeeze
+                    # makes the step unstable; `own` is what finger_n already holds of it
+                    contact_c.append(damping * touching)
+                    drive.append(finger_n + contact_c[f] * (shift_vs[f] + flex_vs[f]))
+            if moving:
+                mean = 0.0
+                for v in drive:
+                    mean += v
+                mean /= len(drive)
+                for f, v in enumerate(drive):
+                    shift_vs[f] = (shift_vs[f] + dt * ((v - mean) - hold_k * shifts[f]) / hold_m) / (
+                        1.0 + dt * (hold_c + contact_c[f]) / hold_m
+                    )
+                    shifts[f] += dt * shift_vs[f]
+            if flexes:
+                for f, v in enumerate(drive):
+                    flex_vs[f] = (flex_vs[f] + dt * (v - flex_k * flexs[f]) / flex_m) / (
+                        1.0 + dt * (flex_c + contact_c[f]) / flex_m
+                    )
+                    flexs[f] += dt * flex_vs[f]
+            self.time_s += dt
+            if sensors.due(self.time_s):
+                sensors.update(self.time_s, np.array(contacts))
 
     def _drift(self, dt_s: float) -> None:
         """The object's slow drift in the hand: an Ornstein–Uhlenbeck process per finger."""
@@ -260,8 +287,7 @@ class ProstheticHand:
                 self.time_s += PHYSICS_DT_S
                 self._sensors.update(self.time_s, contact)
         else:
-            for _ in range(steps):
-                self._physics(u)
+            self._physics(u, steps)
         return self.read()
 
     def _at_rest(self, u: list[float]) -> bool:

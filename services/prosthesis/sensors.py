@@ -72,6 +72,11 @@ class FilmSensors:
         """One sample of every sensor for the true forces now, without delay or hold."""
         s = self.spec
         f = np.maximum(force_n, 0.0)
+        if not f.any():  # nothing pressed (an open hand): every reading is 0, the play still moves
+            half = 0.5 * s.hysteresis_n
+            self._hyst = np.minimum(np.maximum(self._hyst, -half), half)
+            self.rng.normal(0.0, 1.0, f.shape)  # the noise draw all the same: the seeded stream goes on
+            return np.zeros(f.shape)
         self._hyst = play(self._hyst, f, s.hysteresis_n + s.hysteresis_rel * f)
         loaded = np.maximum(self._hyst, 0.0) * (f > 0)
         sensed = self.gain * film_response(loaded, s.knee_n)

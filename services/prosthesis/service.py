@@ -11,6 +11,7 @@ past the object's limit and never drop to release. `ctl/prosthesis/mode` switche
 from __future__ import annotations
 
 import threading
+from functools import lru_cache
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from common.service import Service
 from services.prosthesis.config import ProsthesisConfig
 from services.prosthesis.control import LIMIT_MARGIN, MODES, FingerParams, clamp_target
 from services.prosthesis.hand_control import GRASP_FINGERS, HandController
-from services.prosthesis.mechanism import FINGERS, joint_angles, phalanx_segments
+from services.prosthesis.mechanism import FINGERS, FingerGeometry, joint_angles, phalanx_segments
 from services.prosthesis.objects import OBJECTS
 from services.prosthesis.plant import ProstheticHand
 
@@ -154,12 +155,9 @@ class ProsthesisService(Service[ProsthesisConfig]):
 
     def _joints_mm(self) -> list[list[float]]:
         """Each finger's joint points for its cylinder position now (the unloaded mechanism)."""
-        out = []
-        for g, x in zip(FINGERS, self._readings.x_mm, strict=True):
-            segments = phalanx_segments(g, joint_angles(g, float(x)))
-            points = [segments[0][0], *(end for _, end in segments)]
-            out.append([round(float(v), 2) for pt in points for v in pt])
-        return out
+        return [
+            list(_joint_points_mm(g, x)) for g, x in zip(FINGERS, self._readings.x_mm.tolist(), strict=True)
+        ]
 
     def status(self) -> str:
         faulty = any(f.fault for f in self.controller.fingers)
@@ -175,3 +173,12 @@ class ProsthesisService(Service[ProsthesisConfig]):
             for n, f in zip(self.controller.names, self.controller.fingers, strict=True)
             if f.fault
         ]
+
+
+@lru_cache(maxsize=8192)  # the encoder reads 0.01 mm: at most stroke / 0.01 positions per finger
+def _joint_points_mm(finger: FingerGeometry, x_mm: float) -> tuple[float, ...]:
+    """One finger's joint points (x0, y0, x1, y1, ...) for a cylinder position, rounded for viewers:
+    the same few positions come back at 20 Hz (an open hand: always 0), so each is worked out once."""
+    segments = phalanx_segments(finger, joint_angles(finger, x_mm))
+    points = [segments[0][0], *(end for _, end in segments)]
+    return tuple(round(float(v), 2) for pt in points for v in pt)
