@@ -35,6 +35,9 @@ class AcquisitionConfig(ServiceConfig):
         "error"  # files: refuse or zero; live NaNs are always zeroed + flagged
     )
     publish_truth: bool = True
+    # truth samples per truth/** message (common/messages/truth.py): a receiver pays per message,
+    # not per byte, and nothing reads truth live; 1 sends every 10 ms sample on its own
+    truth_batch: int = 10
     # dataset: > 0 publishes each recording's force as a fraction of its own strongest grip (0 at
     # its 5th percentile, 1 at its peak: the TCN's target, common.dataset.normalised_force) times
     # this, so a chain's output in N is scored on the same scale; 0: the recording's own units

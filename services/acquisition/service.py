@@ -5,11 +5,13 @@ from __future__ import annotations
 from common import streams
 from common.bus import Publisher
 from common.clock import now_ns
-from common.messages import EmgBlock, ImuSample, Message
+from common.errors import UserError
+from common.messages import ArmTruth, EmgBlock, HandTruth, ImuSample, Message
 from common.service import Service
 from common.streams import Stream
 from services.acquisition.config import AcquisitionConfig
 from services.acquisition.sources import make_source
+from services.acquisition.truth_batch import TruthBatcher
 
 
 class AcquisitionService(Service[AcquisitionConfig]):
@@ -26,6 +28,9 @@ class AcquisitionService(Service[AcquisitionConfig]):
     def start(self) -> None:
         self.source = make_source(self.config)
         self._pubs: dict[str, Publisher] = {}
+        if self.config.truth_batch < 1:
+            raise UserError(f"acquisition.truth_batch must be at least 1, got {self.config.truth_batch}")
+        self._truth = TruthBatcher(self.config.truth_batch)
         emg = self._pub(streams.EMG)
         wait = self.config.wait_for_subscriber_s
         if wait > 0 and not emg.wait_matched(wait):
@@ -56,6 +61,10 @@ class AcquisitionService(Service[AcquisitionConfig]):
             if isinstance(msg, bytes):
                 pub.put_encoded(msg)
                 continue
+            if isinstance(msg, ArmTruth | HandTruth):
+                msg = self._truth.add(stream.name, msg)
+                if msg is None:
+                    continue
             self._account(msg, now)
             pub.put(msg)
         skipped = getattr(self.source, "skipped", 0)
@@ -66,6 +75,10 @@ class AcquisitionService(Service[AcquisitionConfig]):
         if self.source.finished:
             self.log.info("source %s finished", self.source.name)
             self.finished = True
+
+    def stop(self) -> None:
+        for name, msg in self._truth.flush():  # the last, part-filled batch of truth
+            self._pubs[name].put(msg)
 
     def _account(self, msg: Message, now: int) -> None:
         if isinstance(msg, EmgBlock):

@@ -38,9 +38,10 @@ def prosthesis_report(recording: str | Path) -> dict:
     ):
         stream = keys.stream_of(m.key)[1]
         if stream == streams.TRUTH_HAND.name:
-            h: HandTruth = m.decode()
-            truth_t.append(h.header.stamp_ns)
-            truth_f.append(h.force_n)
+            hand: HandTruth = m.decode()
+            for h in hand.samples():
+                truth_t.append(h.header.stamp_ns)
+                truth_f.append(h.force_n)
             continue
         if stream != streams.PROSTHESIS_STATE.name:
             continue

@@ -117,8 +117,10 @@ def replay_trace(recording: str, out: str | None = None, until_s: float = 0.0) -
         if name in wanted:
             msgs.append((m.log_time_ns, wanted[name], m.decode()))
         elif name == streams.TRUTH_HAND.name:
-            h = m.decode()
-            truth.append((m.log_time_ns, h.header.stamp_ns, h.force_n, h.phase))
+            hand = m.decode()
+            for h in hand.samples():  # each at when it would have arrived on its own
+                received = m.log_time_ns - (hand.header.stamp_ns - h.header.stamp_ns)
+                truth.append((received, h.header.stamp_ns, h.force_n, h.phase))
     if not msgs:
         raise SystemExit(f"{recording}: no joint targets or hand intents to replay")
     msgs.sort(key=lambda x: x[0])

@@ -41,17 +41,21 @@ def task_report(recording: str | Path) -> dict:
     for m in McapReader(recording).messages(only=read):
         _, stream = keys.stream_of(m.key)
         if stream == streams.TRUTH_ARM.name:
-            msg: ArmTruth = m.decode()
-            truth_t.append(msg.header.stamp_ns)
-            truth_q.append(msg.joint_rad)
-            truth_p.append(msg.phase)
+            arm: ArmTruth = m.decode()
+            for msg in arm.samples():
+                truth_t.append(msg.header.stamp_ns)
+                truth_q.append(msg.joint_rad)
+                truth_p.append(msg.phase)
         elif stream == streams.TRUTH_HAND.name:
-            h: HandTruth = m.decode()
-            hand_t.append(h.header.stamp_ns)
-            hand_f.append(h.force_n)
-            hand_g.append(h.gesture)
-            hand_p.append(h.phase)
-            phase_log.append((m.log_time_ns, h.phase))
+            hand: HandTruth = m.decode()
+            newest_ns = hand.header.stamp_ns
+            for h in hand.samples():
+                hand_t.append(h.header.stamp_ns)
+                hand_f.append(h.force_n)
+                hand_g.append(h.gesture)
+                hand_p.append(h.phase)
+                # when a sample on its own would have arrived: the batch's arrival less its age
+                phase_log.append((m.log_time_ns - (newest_ns - h.header.stamp_ns), h.phase))
         elif stream == streams.ROBOT_STATE.name:
             states.append(m.decode())
             state_log_ns.append(m.log_time_ns)

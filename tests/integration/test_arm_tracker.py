@@ -32,7 +32,7 @@ def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_
     hub.spawn("acquisition", "acquisition.synthetic.seed=11", "acquisition.wait_for_subscriber_s=0")
     wait_until(lambda: len(targets) > 600, 60, "joint targets after calibration")
     assert json.loads(cal_file.read_text())["version"] == 2
-    by_stamp = {m.header.stamp_ns: np.array(m.joint_rad) for m in truth}
+    by_stamp = {s.header.stamp_ns: np.array(s.joint_rad) for m in truth for s in m.samples()}
     err = np.array(
         [
             np.array(m.joint_rad) - by_stamp[m.header.stamp_ns]
