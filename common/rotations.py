@@ -6,6 +6,8 @@ left to right (R_world_link = R_world_parent @ R_parent_link).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -51,19 +53,22 @@ def zyx_angles(R: np.ndarray) -> np.ndarray:
     Near pitch = ±π/2 (gimbal lock) yaw and roll are not separable; roll is then set to 0 and
     the whole rotation about the vertical goes to yaw, so the output stays continuous in R.
     """
-    sp = -R[2, 0]
-    sp = min(1.0, max(-1.0, float(sp)))
-    pitch = np.arcsin(sp)
+    # plain floats and libm's asin/atan2, which numpy's scalar loops call too (without AVX-512:
+    # bit for bit; with it numpy may use its own routines, within an ulp): a few µs, not ~40
+    (r00, r01, _), (r10, r11, _), (r20, r21, r22) = np.asarray(R).tolist()
+    sp = min(1.0, max(-1.0, -r20))
+    pitch = math.asin(sp)
     if abs(sp) > 1 - 1e-9:
-        yaw = np.arctan2(-R[0, 1], R[1, 1])
-        return np.array([yaw, pitch, 0.0])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    return np.array([yaw, pitch, roll])
+        return np.array([math.atan2(-r01, r11), pitch, 0.0])
+    return np.array([math.atan2(r10, r00), pitch, math.atan2(r21, r22)])
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    # np.linalg.norm's own sum (a.dot(a)) and a correctly rounded root, then plain floats: the
+    # same bits as numpy scalars, at a quarter of the cost (the arm tracker runs it 400 times a second)
+    a = np.asarray(q, dtype=float)
+    n = math.sqrt(a.dot(a))
+    w, x, y, z = (a / n).tolist()
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],

@@ -53,11 +53,15 @@ class OneEuro:
         if self._x is None:
             self._x, self._dx = x.copy(), np.zeros_like(x)
             return x
-        dx = (x - self._x) / self.dt
-        a_d = self._alpha(self.d_cutoff)
-        self._dx = self._dx + a_d * (dx - self._dx)
-        cutoff = self.min_cutoff + self.beta * np.abs(self._dx)
-        self._x = self._x + self._alpha(cutoff) * (x - self._x)
+        # joint by joint in plain floats (7 joints at 100 Hz: numpy's per-call cost was most of the
+        # filter's), each value by the same operations in the same order as the array form:
+        # dx = (x − x̂)/dt, d̂x += a_d·(dx − d̂x), f_c = min_cutoff + β·|d̂x|, x̂ += α(f_c)·(x − x̂)
+        dt, a_d, alpha = self.dt, self._alpha(self.d_cutoff), self._alpha
+        xs, prev, dxs = x.tolist(), self._x.tolist(), self._dx.tolist()
+        dxs = [d + a_d * ((v - p) / dt - d) for v, p, d in zip(xs, prev, dxs, strict=True)]
+        cut = [self.min_cutoff + self.beta * abs(d) for d in dxs]
+        self._dx = np.array(dxs)
+        self._x = np.array([p + alpha(c) * (v - p) for v, p, c in zip(xs, prev, cut, strict=True)])
         return self._x
 
     def reset(self) -> None:

@@ -46,6 +46,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         c = self.config
         self._lock = threading.Lock()
         self._latest: dict[str, ImuSample] = {}
+        self._rotations: dict[str, np.ndarray] = {}  # quat_to_matrix of each segment's newest sample
         self._received_ns: dict[str, int] = {}  # when each segment's newest sample arrived (our clock)
         keep = int(c.capture_window_s * c.imu_rate_hz)
         self._history = {s: collections.deque(maxlen=max(keep, 1)) for s in SEGMENTS}
@@ -232,6 +233,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         R = quat_to_matrix(np.asarray(msg.quat_wxyz))
         with self._lock:
             self._latest[msg.segment] = msg
+            self._rotations[msg.segment] = R
             self._received_ns[msg.segment] = self.bus.clock()  # staleness is judged on our clock
             self._history[msg.segment].append(R)
             if len(self._latest) < len(SEGMENTS):
@@ -244,7 +246,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
             ):
                 return  # wait for the rest of this tick
             self._last_published_ns = newest
-            S = {s: quat_to_matrix(np.asarray(m.quat_wxyz)) for s, m in self._latest.items()}
+            S = dict(self._rotations)  # each converted once, as it arrived
             self._ticks.append((S["upper_arm"], S["forearm"], S["hand"]))
             if self.pipeline is None or self._stale:
                 return

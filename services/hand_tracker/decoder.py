@@ -9,13 +9,14 @@ gesture is a grasp. Channel health: a flat (dead) or saturated channel is report
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from services.hand_tracker.features import FeatureStream, gesture_vector
+from services.hand_tracker.features import FeatureStream
 from services.hand_tracker.models import ForceModel, GestureModel
-from services.hand_tracker.onset import choose_window
+from services.hand_tracker.onset import change_distance
 from services.hand_tracker.voting import MajorityVote
 
 GRASP_FORCE_MAX_N = {"power": 35.0, "pinch": 15.0}
@@ -80,19 +81,17 @@ class IntentDecoder:
         self.monitor(block)
         f = self.features(block)
         elm = self.gesture_model.elm
-        # the stream computes WL only for a model that reads it (with_wl above): None otherwise
-        x = gesture_vector(f.mav[-1], None if f.wl is None else f.wl[-1])[0]
-        if self.adaptive:
-            fast = gesture_vector(f.mav_fast[-1], None if f.wl_fast is None else f.wl_fast[-1])
-            x = choose_window(x, fast, elm.scale, self.gesture_model.change_threshold)[0][0]
+        # the newest row's gesture_vector (log-MAV, + log-WL where the model reads it: with_wl above)
+        x = self.features.newest_gesture_vector()
+        if self.adaptive:  # onset.choose_window for this one row
+            fast = self.features.newest_gesture_vector(fast=True)
+            if change_distance(x, fast, elm.scale) > self.gesture_model.change_threshold:
+                x = fast
         if np.exp(x[: self.gesture_model.n_channels]).sum() < self.gesture_model.rest_threshold:
             raw, probs = "rest", {c: float(c == "rest") for c in elm.classes}
         else:
             p = elm.probabilities(x)[0]
-            raw, probs = (
-                elm.classes[int(np.argmax(p))],
-                {c: float(v) for c, v in zip(elm.classes, p, strict=True)},
-            )
+            raw, probs = elm.classes[int(np.argmax(p))], dict(zip(elm.classes, p.tolist(), strict=True))
         gesture = self.vote(raw)
         force, state, x_star = 0.0, "", None
         est = self.force_model.per_grasp.get(gesture)
@@ -105,7 +104,7 @@ class IntentDecoder:
             if st is not None:
                 state, x_star = st.state, st.x_star
         self._grasp = gesture if est is not None else None
-        if not np.isfinite(force):
+        if not math.isfinite(force):
             force = 0.0
         force = min(max(force, 0.0), GRASP_FORCE_MAX_N.get(gesture, 0.0))
         return Intent(gesture, probs, force, state, x_star)

@@ -18,8 +18,13 @@ class ExtremeLearningMachine:
         self.classes: list[str] = []
 
     def _hidden(self, X: np.ndarray) -> np.ndarray:
-        d2 = ((X[:, None, :] - self.centres[None, :, :]) ** 2).sum(axis=2)
-        return np.exp(-d2 / (2 * self.width**2))
+        d = X[:, None, :] - self.centres[None, :, :]
+        d *= d
+        # in place and unwrapped (the decoder calls this per 5-sample block): the same values as
+        # exp(-sum(d**2) / (2 w²)), dividing by −2w² being exactly negating the quotient
+        h = np.add.reduce(d, axis=2)
+        h /= -(2 * self.width**2)
+        return np.exp(h, out=h)
 
     def fit(self, X: np.ndarray, labels: list[str] | np.ndarray) -> ExtremeLearningMachine:
         rng = np.random.default_rng(self.seed)
@@ -46,8 +51,11 @@ class ExtremeLearningMachine:
 
     def probabilities(self, X: np.ndarray) -> np.ndarray:
         s = self.scores(X)
-        e = np.exp(4.0 * (s - s.max(axis=1, keepdims=True)))
-        return e / e.sum(axis=1, keepdims=True)
+        s -= np.maximum.reduce(s, axis=1, keepdims=True)
+        s *= 4.0
+        e = np.exp(s, out=s)
+        e /= np.add.reduce(e, axis=1, keepdims=True)
+        return e
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         return np.array(self.classes)[np.argmax(self.scores(X), axis=1)]

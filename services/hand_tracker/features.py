@@ -50,21 +50,25 @@ class BandPass:
 
 
 class MovingAverage:
-    """Causal moving average over the last `n` rows, exact across block boundaries."""
+    """Causal moving average over the last `n` rows, exact across block boundaries.
+
+    The running sums are taken along rows of the transposed buffer (one row per column of the
+    input): a cumulative sum is sequential either way, so the values are those of np.cumsum down
+    the columns, but numpy does it 2-4x faster along the contiguous axis. The output is that
+    buffer's transpose (Fortran-ordered, the same values)."""
 
     def __init__(self, n: int, width: int) -> None:
         self.n = n
-        self._tail = np.zeros((n, width))  # the last n inputs
-        self._filled = 0
+        self._tail = np.zeros((width, n))  # the last n inputs, transposed
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = x.reshape(len(x), -1)
-        buf = np.concatenate([self._tail, x])
-        c = np.cumsum(buf, axis=0)
-        out = (c[self.n :] - c[: -self.n]) / self.n
-        self._filled = min(self.n, self._filled + len(x))
-        self._tail = buf[-self.n :]
-        return out
+        n = self.n
+        buf = np.concatenate([self._tail, (x if x.ndim == 2 else x.reshape(len(x), -1)).T], axis=1)
+        c = np.add.accumulate(buf, axis=1)
+        out = c[:, n:] - c[:, :-n]
+        out /= n
+        self._tail = buf[:, -n:]
+        return out.T
 
 
 class Features(NamedTuple):
@@ -98,7 +102,7 @@ class FeatureStream:
     """One block in → per-sample features, all causal.
 
     Features over the same window share one MovingAverage, their inputs side by side (rectified
-    signal | its |Δx| over the classifier's windows, rectified signal | its L2 norm over the force
+    signal | its |Δx| over the classifier's windows, its L2 norm | rectified signal over the force
     window): cumsum works column by column, so each column is the same to the bit as on its own,
     for half the numpy calls (the moving averages were ~15 % of the hand tracker's CPU)."""
 
@@ -111,25 +115,42 @@ class FeatureStream:
         width = 2 * n_channels if with_wl else n_channels  # MAV, then WL
         self.classifier_window = MovingAverage(samples_for(mav_s, rate_hz), width)
         self.fast_window = MovingAverage(samples_for(fast_mav_s, rate_hz), width) if fast_mav_s else None
-        self.force_window = MovingAverage(samples_for(envelope_s, rate_hz), n_channels + 1)  # MAV, then L2
+        self.force_window = MovingAverage(samples_for(envelope_s, rate_hz), n_channels + 1)  # L2, then MAV
         self._last = np.zeros(n_channels)  # the previous band-passed sample: |Δx| across blocks
+        self._newest: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # windows' last rows
 
     def __call__(self, block: np.ndarray) -> Features:
         y = self.bandpass(block)
-        rect = np.abs(y)
         c = self.n_channels
-        short_in = rect
+        # the windows' inputs are written side by side in place, not concatenated: per 5-sample
+        # block numpy's per-call cost, not the arithmetic, is what the hand tracker spends
+        # one buffer [L2 norm | |y| | |Δx|] (Δx: np.diff's values): the force window reads its first
+        # c + 1 columns, the classifier's windows the last c (MAV only) or 2c (MAV + WL)
+        buf = np.empty((len(y), 2 * c + 1 if self.with_wl else c + 1))
+        buf[:, 1 : c + 1] = y
         if self.with_wl:
-            step = np.abs(np.diff(y, axis=0, prepend=self._last[None, :]))
-            self._last = y[-1].copy()
-            short_in = np.concatenate([rect, step], axis=1)
+            yy = np.concatenate([self._last[None, :], y])
+            np.subtract(yy[1:], yy[:-1], out=buf[:, c + 1 :])
+            self._last = y[-1]  # y is this call's own array: nothing writes to it later
+        np.abs(buf[:, 1:], out=buf[:, 1:])
+        np.sqrt(np.add.reduce(y * y, axis=1), out=buf[:, 0])  # np.linalg.norm(y, axis=1)'s sums
+        short_in = buf[:, 1:]
         short = self.classifier_window(short_in)
         fast = self.fast_window(short_in) if self.fast_window is not None else None
-        force = self.force_window(np.concatenate([rect, np.linalg.norm(y, axis=1)[:, None]], axis=1))
+        force = self.force_window(buf[:, : c + 1])
+        self._newest = short[-1], None if fast is None else fast[-1]
         return Features(
-            short[:, :c], force[:, c], force[:, :c], None if fast is None else fast[:, :c],
+            short[:, :c], force[:, 0], force[:, 1:], None if fast is None else fast[:, :c],
             short[:, c:] if self.with_wl else None, fast[:, c:] if self.with_wl and fast is not None else None,
         )  # fmt: skip
+
+    def newest_gesture_vector(self, fast: bool = False) -> np.ndarray:
+        """gesture_vector of the last call's newest row, over the model's window or the fast one:
+        one log over that window's [MAV | WL] row, which holds the same numbers side by side."""
+        row = self._newest[1 if fast else 0]
+        if row is None:
+            raise ValueError("no such row: a stream without a fast window, or no block yet")
+        return np.log(row + LOG_FLOOR)
 
 
 def features_of(emg: np.ndarray, rate_hz: float, mav_s: float = 0.05, envelope_s: float = 0.25,

@@ -103,17 +103,18 @@ class SignChanges:
         self._last_sign = 0  # the newest non-zero sign
 
     def push(self, x: float) -> None:
-        if self.x:
-            d = x - self.x[-1]
+        xs = self.x
+        if xs:
+            d = x - xs[-1]
             sign = (d > 0) - (d < 0)
             self.signs.append(sign)
             if sign:
                 self.changes += self._last_sign != 0 and sign != self._last_sign
                 self._last_sign = sign
                 self.nonzero += 1
-        self.x.append(x)
-        if len(self.x) > self.window + 1:
-            self.x.popleft()
+        xs.append(x)
+        if len(xs) > self.window + 1:
+            xs.popleft()
             self._drop_oldest_sign()
 
     def _drop_oldest_sign(self) -> None:
@@ -121,7 +122,11 @@ class SignChanges:
         if not sign:
             return
         self.nonzero -= 1
-        following = next((s for s in self.signs if s), 0)
+        following = 0  # the next non-zero sign (a loop, not a generator: this runs every sample)
+        for s in self.signs:
+            if s:
+                following = s
+                break
         if following and following != sign:
             self.changes -= 1
         if not self.nonzero:
@@ -237,8 +242,8 @@ class CompensatedLog(ForceEstimator):
         w.push(x)
         self._peak.push(x)
         st = self._st
-        if len(w) > 2:
-            paper_transient = w.rising() and w.zcr() < self.zcr_eps
+        if len(w.x) > 2:
+            paper_transient = w.x[-1] > w.x[0] and w.zcr() < self.zcr_eps  # w.rising(), inlined
             released = x < (1.0 - self.release_drop) * self._peak.peak()
             st.state = "steady" if not (paper_transient or released) else "transient"
         if self.compensate is False or st.state == "transient" or st.x_star is None:
@@ -254,7 +259,7 @@ class CompensatedLog(ForceEstimator):
         return min(max(f, lo), self.f_max if self.f_max is not None else math.inf)
 
     def estimate(self, x):
-        return np.array([self.step(float(v)) for v in x])
+        return np.array([self.step(v) for v in np.asarray(x, dtype=float).tolist()])
 
 
 class Ridge(ForceEstimator):

@@ -20,9 +20,12 @@ CHANGE_QUANTILE = 0.95
 
 
 def change_distance(log_long: np.ndarray, log_fast: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """Per row: RMS over channels of (fast − long) log-MAV, in the classifier's feature scales."""
-    z = (np.atleast_2d(log_fast) - np.atleast_2d(log_long)) / scale
-    return np.sqrt(np.mean(z**2, axis=1))
+    """Per row: RMS over channels of (fast − long) log-MAV, in the classifier's feature scales
+    (one row, 1-D, in: one distance out, as the decoder asks per block)."""
+    z = np.subtract(log_fast, log_long)
+    z /= scale
+    z *= z
+    return np.sqrt(np.add.reduce(z, axis=-1) / z.shape[-1])  # np.mean's sum and division, unwrapped
 
 
 def fit_change_threshold(log_long: np.ndarray, log_fast: np.ndarray, scale: np.ndarray,
@@ -34,5 +37,6 @@ def fit_change_threshold(log_long: np.ndarray, log_fast: np.ndarray, scale: np.n
 def choose_window(log_long: np.ndarray, log_fast: np.ndarray, scale: np.ndarray,
                   threshold: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The rows each decision reads (fast where the pattern is changing) and that mask."""
+    log_long, log_fast = np.atleast_2d(log_long), np.atleast_2d(log_fast)
     fast = change_distance(log_long, log_fast, scale) > threshold
-    return np.where(fast[:, None], np.atleast_2d(log_fast), np.atleast_2d(log_long)), fast
+    return np.where(fast[:, None], log_fast, log_long), fast
