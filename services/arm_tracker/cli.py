@@ -1,4 +1,5 @@
-"""The arm tracker's commands: `eval arm` (the synthetic operator, or real recordings with `--data`)."""
+"""The arm tracker's commands: `eval arm` (the synthetic operator, or real recordings with `--data`),
+`bench arm` (CPU per IMU sample)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import json
 from pathlib import Path
 
 from common.cli import CommandLine
+from common.errors import UserError
 
 
 def register(cli: CommandLine) -> None:
@@ -25,6 +27,21 @@ def register(cli: CommandLine) -> None:
     p.add_argument("--out", default="runs/eval/arm.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_eval_arm)
+    p = cli.bench.add_parser("arm", help="the arm tracker's CPU per IMU sample (the service on a fake bus)")
+    p.add_argument("--seconds", type=float, default=30.0, help="of the operator's movement after calibration")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_arm)
+
+
+def cmd_bench_arm(args: argparse.Namespace) -> int:
+    from services.arm_tracker.bench import main
+
+    if not args.seconds > 0 or args.repeats < 1:
+        raise UserError("--seconds must be > 0 and --repeats ≥ 1")
+    return main(
+        [f"--seconds={args.seconds}", f"--repeats={args.repeats}"] + (["--json"] if args.json else [])
+    )
 
 
 def cmd_eval_arm(args: argparse.Namespace) -> int:
