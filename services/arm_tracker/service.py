@@ -230,7 +230,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
 
     # -- tracking -------------------------------------------------------------------------------
     def _on_imu(self, msg: ImuSample) -> None:
-        R = quat_to_matrix(np.asarray(msg.quat_wxyz))
+        R = quat_to_matrix(msg.quat_wxyz)
         with self._lock:
             self._latest[msg.segment] = msg
             self._rotations[msg.segment] = R
