@@ -249,6 +249,21 @@ def add_bench_commands(bench) -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_features)
+    p = bench.add_parser(
+        "hand-service", help="the hand tracker's CPU per sEMG block (the service on a fake bus)"
+    )
+    p.add_argument("--blocks", type=int, default=6000)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench_hand_service)
+
+
+def cmd_bench_hand_service(args: argparse.Namespace) -> int:
+    from services.hand_tracker.bench_service import main
+
+    if args.blocks < 1 or args.repeats < 1:
+        raise UserError("--blocks and --repeats must be ≥ 1")
+    return main([f"--blocks={args.blocks}", f"--repeats={args.repeats}"] + (["--json"] if args.json else []))
 
 
 def cmd_bench_features(args: argparse.Namespace) -> int:
