@@ -261,10 +261,17 @@ def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIn
 
     The hand tracker sends an intent only when it changes (send-on-delta), so "keeps it for 5
     decisions" is read in time: no intent with another gesture within 4 decision periods after
-    it (the period: the shortest spacing of intents, one sEMG block). On a stream with every
-    decision in it, that is the same as 5 agreeing intents in a row."""
+    it (the period: the shortest spacing of intents, one sEMG block). An intent stands for every
+    decision after it until the next one: where the one in force at the change already shows the
+    new gesture (the sEMG leads the truth by the operator's electromechanical delay, so a decoder
+    can switch on data from just before it), the first decision after the change is the first
+    sEMG block at or after it, on the intents' block grid, not the next intent sent (a heartbeat
+    up to 40 ms later). On a stream with every decision in it, that is the same as 5 agreeing
+    intents in a row."""
     src = np.array([min((o.stamp_ns for o in i.header.origin), default=i.header.stamp_ns) for i in intents])
     decided = np.array([i.gesture for i in intents])
+    order = np.argsort(src, kind="stable")
+    src, decided = src[order], decided[order]
     spacing = np.diff(src)
     period = float(np.min(spacing[spacing > 0])) if np.any(spacing > 0) else 0.0
     delays = []
@@ -273,10 +280,17 @@ def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIn
         start = truth_t[k]
         end = truth_t[changes[changes.index(k) + 1]] if k != changes[-1] else src[-1]
         idx = np.flatnonzero((src >= start) & (src < end))
-        for j in idx:
-            span = (src >= src[j]) & (src <= src[j] + 4 * period + period / 2)
-            if decided[j] == truth_g[k] and np.all(decided[span] == truth_g[k]):
-                delays.append((src[j] - start) / 1e6)
+        candidates = [(int(src[j]), decided[j]) for j in idx]
+        standing = np.flatnonzero(src < start)
+        if len(standing) and period > 0:
+            s0, step = int(src[standing[-1]]), round(period)  # integer ns: stamps are ~1e18
+            first_block = s0 - (s0 - int(start)) // step * step
+            if first_block < end and (not len(idx) or first_block < src[idx[0]]):
+                candidates.insert(0, (first_block, decided[standing[-1]]))
+        for t, gesture in candidates:
+            span = (src >= t) & (src <= t + 4 * period + period / 2)
+            if gesture == truth_g[k] and np.all(decided[span] == truth_g[k]):
+                delays.append((t - start) / 1e6)
                 break
     missed = len(changes) - len(delays)
     stats = {"p50": float(np.median(delays)), "max": float(max(delays))} if delays else {}

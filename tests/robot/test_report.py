@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from common.messages import Header, RobotState
+from common.messages import HandIntent, Header, RobotState
 from common.messages.header import Origin
 from services.robot.cli import loop_report
-from services.robot.report import ENGAGED_DEG, HOLD_PHASE, force_vs_desired, joint_tracking
+from services.robot.report import ENGAGED_DEG, HOLD_PHASE, force_vs_desired, gesture_delays, joint_tracking
 
 MS = 1_000_000
 
@@ -176,3 +176,33 @@ def test_each_cycle_reports_its_own_peak_ratio_and_hold_error():
     assert [c["peak_ratio"] for c in cycles] == pytest.approx([1.0, 1.5])
     assert [c["hold_rmse_pct"] for c in cycles] == pytest.approx([0.0, 100 / 15], abs=1e-3)
     assert "peak_ratio" not in cycle_outcomes(states, log_ns, phases)[0], "no truth, no force figures"
+
+
+def sent(t_ms: int, gesture: str) -> HandIntent:
+    """A hand intent decided on the sEMG block whose newest sample is at t_ms (source clock)."""
+    return HandIntent(header=Header(stamp_ns=t_ms * MS + 3 * MS, origin=[Origin("sensors/emg", t_ms, t_ms * MS)]),
+                      gesture=gesture, force_n=0.0)  # fmt: skip
+
+
+def rest_to_open(intents: list[HandIntent]) -> dict:
+    """Truth at 10 ms: rest, then open from 1000 ms; blocks end at 4, 9, 14, ... ms."""
+    t_ms = np.arange(0, 2000, 10)
+    return gesture_delays(t_ms * MS, ["rest" if t < 1000 else "open" for t in t_ms], intents)
+
+
+def test_a_switch_on_data_just_before_the_change_counts_from_the_first_block_after_it():
+    # send-on-delta: "open" sent at 994 ms (the sEMG leads the truth), then only heartbeats 40 ms
+    # apart: every decision from 1004 ms on is "open", so the delay is 4 ms, not the heartbeat's 34
+    out = rest_to_open(
+        [sent(t, "rest") for t in range(304, 994, 5)] + [sent(994, "open"), sent(1034, "open")]
+    )
+    assert out["delay_ms"]["p50"] == pytest.approx(4.0)
+    assert out["missed"] == 0
+
+
+def test_a_standing_intent_of_the_old_gesture_or_a_flicker_after_the_change_still_counts_late():
+    late = [sent(t, "rest") for t in range(304, 1029, 5)] + [sent(1029, "open"), sent(1069, "open")]
+    assert rest_to_open(late)["delay_ms"]["p50"] == pytest.approx(29.0)
+    # "open" before the change, a "rest" at 1009 ms: the first 5 agreeing decisions start at 1014
+    flicker = [sent(t, "rest") for t in range(304, 994, 5)] + [sent(994, "open"), sent(1009, "rest"), sent(1014, "open"), sent(1054, "open")]  # fmt: skip
+    assert rest_to_open(flicker)["delay_ms"]["p50"] == pytest.approx(14.0)
