@@ -274,9 +274,10 @@ def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIn
     src, decided = src[order], decided[order]
     spacing = np.diff(src)
     period = float(np.min(spacing[spacing > 0])) if np.any(spacing > 0) else 0.0
-    delays = []
+    delays, per_change = [], []
     changes = [k for k in range(1, len(truth_g)) if truth_g[k] != truth_g[k - 1]]
     for k in changes:
+        per_change.append(None)
         start = truth_t[k]
         end = truth_t[changes[changes.index(k) + 1]] if k != changes[-1] else src[-1]
         idx = np.flatnonzero((src >= start) & (src < end))
@@ -291,8 +292,9 @@ def gesture_delays(truth_t: np.ndarray, truth_g: list[str], intents: list[HandIn
             span = (src >= t) & (src <= t + 4 * period + period / 2)
             if gesture == truth_g[k] and np.all(decided[span] == truth_g[k]):
                 delays.append((t - start) / 1e6)
+                per_change[-1] = f"{truth_g[k - 1]}->{truth_g[k]} {delays[-1]:.1f}"
                 break
     missed = len(changes) - len(delays)
     stats = {"p50": float(np.median(delays)), "max": float(max(delays))} if delays else {}
-    return {"changes": len(changes), "missed": missed, "delay_ms": stats,
+    return {"changes": len(changes), "missed": missed, "delay_ms": stats, "per_change": per_change,
             "note": "source-time delay from a true gesture change to 5 agreeing decisions on data after it"}  # fmt: skip
