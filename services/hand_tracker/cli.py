@@ -162,6 +162,9 @@ def eval_gesture(args: argparse.Namespace) -> dict:
         adaptive_window=not args.fixed_window,
         augmentation=_augmentation(args),
         classes=args.classes.split(",") if args.classes else None,
+        vote=args.vote,
+        vote_changing=args.vote_changing,
+        decision_hop_s=args.decision_hop_ms / 1e3 if args.decision_hop_ms else None,
     )
 
 
@@ -300,6 +303,19 @@ def add_eval_commands(ev) -> None:
         help="log-MAV + log-WL (the decoder's default), log-MAV (the paper's) or Hudgins' TD set",
     )
     p.add_argument("--hidden-per-class", type=int, default=HIDDEN_PER_CLASS, help="ELM RBF units per class")
+    p.add_argument(
+        "--vote", type=int, default=5, help="majority vote over this many decisions (the live decoder's)"
+    )
+    p.add_argument(
+        "--vote-changing",
+        type=int,
+        help="while the pattern changes (the fast window is read), vote over only this many (default: --vote)",
+    )
+    p.add_argument(
+        "--decision-hop-ms",
+        type=float,
+        help="decide on the test trials every this many ms (default: the 10 ms training hop; live: 5, one sEMG block)",
+    )
     p.add_argument(
         "--fixed-window",
         action="store_true",

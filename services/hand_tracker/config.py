@@ -11,10 +11,11 @@ class HandTrackerConfig(ServiceConfig):
     # them, as `myolink train` would (false: a missing model is an error, exit 2)
     train_if_missing: bool = True
     n_channels: int = 8  # the models must be trained for this many channels
-    # majority vote over this many decisions (5 ms apart at 5-sample blocks). Chosen with the window
-    # rule on 3DC validation + the synthetic session (docs/hand_tracker.md, 2026-12-18): 3 or 1 decide
-    # 5-10 ms sooner but flicker more (3DC 8.7 / 12.4 switches/s vs 7.6) and lose accuracy
-    vote: int = 5
+    # majority vote over this many decisions (5 ms apart at 5-sample blocks; ties go to the newest).
+    # Chosen with the window on 3DC validation + the synthetic session (docs/hand_tracker.md,
+    # "Faster decisions, 3"): 4 with the 50 ms window is more accurate than 5 with 30 ms and as fast;
+    # 3 decides another 0-5 ms sooner for less accuracy, 5 is 5 ms slower a change
+    vote: int = 4
     # read the half-length MAV window while the sEMG pattern changes (onset.py): decisions 8-15 ms
     # sooner after a change on the synthetic operator for -0.002 validation accuracy; false: the
     # model's window only (the decoder before 2026-12-18)

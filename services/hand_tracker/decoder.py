@@ -62,8 +62,9 @@ class ChannelMonitor:
 
 class IntentDecoder:
     def __init__(
-        self, gesture: GestureModel, force: ForceModel, vote: int = 5, adaptive_window: bool = True
-    ) -> None:
+        self, gesture: GestureModel, force: ForceModel, vote: int = 4, adaptive_window: bool = True,
+        vote_changing: int | None = None,
+    ) -> None:  # fmt: skip
         self.gesture_model, self.force_model = gesture, force
         # a model without a change threshold (an older file) has no fast window to switch to
         self.adaptive = (
@@ -72,7 +73,7 @@ class IntentDecoder:
         fast_s = gesture.fast_window_s if self.adaptive else None
         self.features = FeatureStream(gesture.rate_hz, gesture.n_channels, mav_s=gesture.window_s,
                                       fast_mav_s=fast_s, with_wl=gesture.features == "mav_wl")  # fmt: skip
-        self.vote = MajorityVote(vote)
+        self.vote = MajorityVote(vote, vote_changing)
         self.monitor = ChannelMonitor(gesture.rate_hz, gesture.n_channels)
         self._grasp: str | None = None
 
@@ -82,9 +83,11 @@ class IntentDecoder:
         elm = self.gesture_model.elm
         # the stream computes WL only for a model that reads it (with_wl above): None otherwise
         x = gesture_vector(f.mav[-1], None if f.wl is None else f.wl[-1])[0]
+        changing = False
         if self.adaptive:
             fast = gesture_vector(f.mav_fast[-1], None if f.wl_fast is None else f.wl_fast[-1])
-            x = choose_window(x, fast, elm.scale, self.gesture_model.change_threshold)[0][0]
+            rows, read_fast = choose_window(x, fast, elm.scale, self.gesture_model.change_threshold)
+            x, changing = rows[0], bool(read_fast[0])
         if np.exp(x[: self.gesture_model.n_channels]).sum() < self.gesture_model.rest_threshold:
             raw, probs = "rest", {c: float(c == "rest") for c in elm.classes}
         else:
@@ -93,7 +96,7 @@ class IntentDecoder:
                 elm.classes[int(np.argmax(p))],
                 {c: float(v) for c, v in zip(elm.classes, p, strict=True)},
             )
-        gesture = self.vote(raw)
+        gesture = self.vote(raw, changing)
         force, state, x_star = 0.0, "", None
         est = self.force_model.per_grasp.get(gesture)
         if est is not None:

@@ -10,6 +10,7 @@ decision that stays for `stable` decisions).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import defaultdict
 from dataclasses import replace
@@ -290,11 +291,15 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
                      hidden_per_class: int = HIDDEN_PER_CLASS, vote: int = 5, stable: int = 5, seed: int = 0,
                      train_fraction: float | None = None, features: str = DEFAULT_GESTURE_FEATURES,
                      adaptive_window: bool = True, augmentation: Augmentation = DEFAULT_AUGMENTATION,
-                     classes: list[str] | None = None) -> dict:  # fmt: skip
+                     classes: list[str] | None = None, decision_hop_s: float | None = None,
+                     vote_changing: int | None = None) -> dict:  # fmt: skip
     """As the decoder decides: each row reads the window, or the fast one while the pattern changes
     (onset.py: the change threshold from the training trials only). The training rows get the
     decoder's gain / shift copies (augment.py; log feature sets only: Hudgins' ZC and SSC are
-    counts). `classes`: only the trials of these labels (the live decoder's four, say)."""
+    counts). `classes`: only the trials of these labels (the live decoder's four, say).
+    `decision_hop_s`: the test trials' decision spacing (default `hop_s`; the live decoder decides
+    every 5 ms sEMG block, which the vote's lag is counted in), training rows stay every `hop_s`."""
+    decide_hop_s = hop_s if decision_hop_s is None else decision_hop_s
     recs = [load_recording(p) for p in list_recordings(folder)]
     if classes is not None:
         missing = sorted(set(classes) - {r.label for r in recs})
@@ -307,6 +312,7 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
     adaptive = adaptive_window
     per_group = {}
     all_true, all_pred, delays = [], [], []
+    switches, test_s = 0, 0.0  # each test trial holds one gesture: every output switch is a flicker
     for group, sets in sorted(groups.items()):
         X, F, y = [], [], []
         for r in sets["train"]:
@@ -321,12 +327,15 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
         change = fit_change_threshold(np.concatenate(X), np.concatenate(F), model.scale) if adaptive else None
         true, pred = [], []
         for r in sets["test"]:
-            f, idx = gesture_windows(r, window_s, hop_s, features)
+            f, idx = gesture_windows(r, window_s, decide_hop_s, features)
+            changing = np.zeros(len(f), bool)
             if adaptive:
-                fast = gesture_windows(r, window_s, hop_s, features, fast=True)[0]
-                f = choose_window(f, fast, model.scale, change)[0]
-            voter = MajorityVote(vote)
-            decisions = [voter(p) for p in model.predict(f)]
+                fast = gesture_windows(r, window_s, decide_hop_s, features, fast=True)[0]
+                f, changing = choose_window(f, fast, model.scale, change)
+            voter = MajorityVote(vote, vote_changing)
+            decisions = [voter(p, c) for p, c in zip(model.predict(f), changing.tolist(), strict=True)]
+            switches += sum(a != b for a, b in itertools.pairwise(decisions))
+            test_s += len(r.emg) / r.fs
             true += [r.label] * len(decisions)
             pred += decisions
             delays.append(decision_delay_ms(decisions, r.label, idx, r.fs, stable))
@@ -345,13 +354,16 @@ def evaluate_gesture(folder: str | Path, window_s: float = 0.05, hop_s: float = 
         "window_ms": window_s * 1e3,
         "fast_window_ms": FAST_FRACTION * window_s * 1e3 if adaptive else None,
         "hop_ms": hop_s * 1e3,
+        "decision_hop_ms": decide_hop_s * 1e3,
         "hidden_per_class": hidden_per_class,
         "augmentation": augmentation.to_dict(),
         "vote": vote,
+        "vote_changing": MajorityVote(vote, vote_changing).changing_n,
         "classes": classes,
         "balanced_accuracy": balanced_accuracy(all_true, all_pred, classes),
         "per_group": per_group,
         "confusion": confusion(all_true, all_pred, classes),
+        "switches_per_s": switches / test_s if test_s else None,
         "decision_delay_ms": {
             "p50": float(np.percentile(d, 50)) if len(d) else None,
             "p95": float(np.percentile(d, 95)) if len(d) else None,

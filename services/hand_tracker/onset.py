@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-FAST_FRACTION = 0.5  # the fast window is half the model's window (15 ms at the default 30 ms, 25 ms at 50 ms)
+FAST_FRACTION = 0.5  # the fast window is half the model's window (25 ms at the default 50 ms)
 # quantile of the training windows' fast-vs-long distance above which a decision reads the fast
 # window: 0.95 cost 0.002 validation accuracy on 3DC (0.9: 0.004, 0.8: 0.010) for the same gain
 CHANGE_QUANTILE = 0.95

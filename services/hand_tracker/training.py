@@ -83,13 +83,14 @@ def synthetic_session(seed: int = 0, n_channels: int = 8, rate_hz: float = 1000.
 
 
 # Chosen together on the 3DC validation split and the synthetic session (docs/hand_tracker.md,
-# "Gesture features" and "Faster decisions, 2"): log-MAV + log-WL gained 0.02 over log-MAV alone;
-# 20 RBF units per class gained 0.002-0.006 over 10 (40: nothing more). With them a 30 ms window
-# (15 ms while the pattern changes) is as accurate as the former 50 ms log-MAV one (0.764 vs
-# 0.756) and decides 5-8 ms sooner, which brings the live measure under 30 ms.
+# "Gesture features", "Faster decisions, 2" and "3"): log-MAV + log-WL gained 0.02 over log-MAV
+# alone; 20 RBF units per class gained 0.002-0.006 over 10 (40: nothing more). The 50 ms window
+# (25 ms while the pattern changes) with a vote of 4 decisions (hand_tracker.vote) is more accurate
+# on validation than 30 ms with a vote of 5 (0.782 / 0.831 vs 0.763 / 0.796, decisions 5 ms apart)
+# and decides as soon (synthetic p50 26.5-29 ms).
 HIDDEN_PER_CLASS = 20
 DEFAULT_GESTURE_FEATURES = "mav_wl"
-DECISION_WINDOW_S = 0.03
+DECISION_WINDOW_S = 0.05
 
 
 def fit_gesture(s: Session, window_s: float = DECISION_WINDOW_S, hop_s: float = 0.01, hidden_per_class: int = HIDDEN_PER_CLASS,

@@ -37,7 +37,10 @@ def gesture_model(separation: float) -> GestureModel:
 
 
 def decisions(model: GestureModel, x: np.ndarray, adaptive: bool = True) -> list[str]:
-    dec = IntentDecoder(model, ForceModel({}, C, FS), adaptive_window=adaptive)
+    # the vote of 5 these figures were measured with; with the live vote of 4 (2026-12-18 evening)
+    # the steady noisy hold below switches 52 times adaptive against 36 fixed (on the 3DC
+    # validation split: 8.9 against 7.9 switches/s, docs/hand_tracker.md "Faster decisions, 3")
+    dec = IntentDecoder(model, ForceModel({}, C, FS), vote=5, adaptive_window=adaptive)
     return [dec(x[i : i + 5]).gesture for i in range(0, len(x), 5)]
 
 

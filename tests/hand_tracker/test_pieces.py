@@ -60,6 +60,18 @@ def test_majority_vote():
     assert [v(d) for d in "aabbb"] == ["a", "a", "a", "b", "b"]  # a tie goes to the newest
 
 
+def test_majority_vote_counts_only_the_newest_while_the_pattern_changes():
+    full, short = MajorityVote(5), MajorityVote(5, changing_n=3)
+    steady = [(d, False) for d in "aaaab"]  # a stray decision in a steady hold: both keep "a"
+    assert [full(*x) for x in steady] == [short(*x) for x in steady] == ["a"] * 5
+    # the onset rule reads the fast window for the two "b": 2 of the newest 3 switch the short
+    # vote, while the full one (a a a b b) still says "a"
+    full, short = MajorityVote(5), MajorityVote(5, changing_n=3)
+    change = [*[("a", False)] * 4, ("b", True), ("b", True)]
+    assert [short(*x) for x in change] == ["a"] * 5 + ["b"]
+    assert [full(*x) for x in change] == ["a"] * 6
+
+
 def test_compensation_keeps_the_force_from_sinking_as_the_envelope_fatigues():
     log = Logarithmic(a=10.0, c=30.0, x_floor=1e-3)
     comp = CompensatedLog(window=50, base=Logarithmic(10.0, 30.0, 1e-3), dead_zone=0.01, f_max=35.0)
