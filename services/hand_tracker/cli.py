@@ -289,7 +289,10 @@ def add_eval_commands(ev) -> None:
     p.add_argument("--data")
     p.add_argument("--synthetic", action="store_true")
     p.add_argument(
-        "--window-ms", type=float, default=50.0, help="50: the issue's measure; the live model: 30"
+        "--window-ms",
+        type=float,
+        default=50.0,
+        help="50: the issue's measure and the live model's (with --vote 4 --decision-hop-ms 5, as it decides)",
     )
     p.add_argument(
         "--train-fraction",
