@@ -63,8 +63,9 @@ class ChannelMonitor:
 
 class IntentDecoder:
     def __init__(
-        self, gesture: GestureModel, force: ForceModel, vote: int = 5, adaptive_window: bool = True
-    ) -> None:
+        self, gesture: GestureModel, force: ForceModel, vote: int = 4, adaptive_window: bool = True,
+        vote_changing: int | None = None,
+    ) -> None:  # fmt: skip
         self.gesture_model, self.force_model = gesture, force
         # a model without a change threshold (an older file) has no fast window to switch to
         self.adaptive = (
@@ -73,7 +74,7 @@ class IntentDecoder:
         fast_s = gesture.fast_window_s if self.adaptive else None
         self.features = FeatureStream(gesture.rate_hz, gesture.n_channels, mav_s=gesture.window_s,
                                       fast_mav_s=fast_s, with_wl=gesture.features == "mav_wl")  # fmt: skip
-        self.vote = MajorityVote(vote)
+        self.vote = MajorityVote(vote, vote_changing)
         self.monitor = ChannelMonitor(gesture.rate_hz, gesture.n_channels)
         self._grasp: str | None = None
 
@@ -83,16 +84,17 @@ class IntentDecoder:
         elm = self.gesture_model.elm
         # the newest row's gesture_vector (log-MAV, + log-WL where the model reads it: with_wl above)
         x = self.features.newest_gesture_vector()
+        changing = False  # the onset rule read the fast window (the vote may then count fewer)
         if self.adaptive:  # onset.choose_window for this one row
             fast = self.features.newest_gesture_vector(fast=True)
             if change_distance(x, fast, elm.scale) > self.gesture_model.change_threshold:
-                x = fast
+                x, changing = fast, True
         if np.exp(x[: self.gesture_model.n_channels]).sum() < self.gesture_model.rest_threshold:
             raw, probs = "rest", {c: float(c == "rest") for c in elm.classes}
         else:
             p = elm.probabilities(x)[0]
             raw, probs = elm.classes[int(np.argmax(p))], dict(zip(elm.classes, p.tolist(), strict=True))
-        gesture = self.vote(raw)
+        gesture = self.vote(raw, changing)
         force, state, x_star = 0.0, "", None
         est = self.force_model.per_grasp.get(gesture)
         if est is not None:
