@@ -38,12 +38,10 @@ class ArmTruth(Message):
 
     def samples(self) -> list[ArmTruth]:
         """One message per sample, oldest first, each with its own stamp."""
-        own = ArmTruth(header=self.header, joint_rad=self.joint_rad, phase=self.phase)
-        return [ArmTruth(header=Header(stamp_ns=s.stamp_ns), joint_rad=s.joint_rad, phase=s.phase)
-                for s in self.earlier] + [own]  # fmt: skip
+        return _unbatch(self)
 
     def sample(self) -> ArmTruthSample:
-        return ArmTruthSample(stamp_ns=self.header.stamp_ns, joint_rad=self.joint_rad, phase=self.phase)
+        return _sample_of(self, ArmTruthSample)
 
 
 class HandTruthSample(msgspec.Struct, kw_only=True, omit_defaults=True):
@@ -70,12 +68,22 @@ class HandTruth(Message):
 
     def samples(self) -> list[HandTruth]:
         """One message per sample, oldest first, each with its own stamp."""
-        own = HandTruth(header=self.header, gesture=self.gesture, force_n=self.force_n,
-                        activation=self.activation, onset_ns=self.onset_ns, phase=self.phase)  # fmt: skip
-        return [HandTruth(header=Header(stamp_ns=s.stamp_ns), gesture=s.gesture, force_n=s.force_n,
-                          activation=s.activation, onset_ns=s.onset_ns, phase=s.phase)
-                for s in self.earlier] + [own]  # fmt: skip
+        return _unbatch(self)
 
     def sample(self) -> HandTruthSample:
-        return HandTruthSample(stamp_ns=self.header.stamp_ns, gesture=self.gesture, force_n=self.force_n,
-                               activation=self.activation, onset_ns=self.onset_ns, phase=self.phase)  # fmt: skip
+        return _sample_of(self, HandTruthSample)
+
+
+def _sample_of(msg, sample_type):
+    """The message's own sample as an `earlier` entry: its fields, stamped with its header's time."""
+    fields = {f: getattr(msg, f) for f in sample_type.__struct_fields__ if f != "stamp_ns"}
+    return sample_type(stamp_ns=msg.header.stamp_ns, **fields)
+
+
+def _unbatch(msg):
+    """A batch as one message per sample (each entry of `earlier`, then the message itself)."""
+    out = []
+    for s in msg.earlier:
+        fields = {f: getattr(s, f) for f in s.__struct_fields__ if f != "stamp_ns"}
+        out.append(type(msg)(header=Header(stamp_ns=s.stamp_ns), **fields))
+    return [*out, msgspec.structs.replace(msg, earlier=[])]
