@@ -11,7 +11,7 @@ the way it reaches any target: from what it sees, with corrective sub-movements.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -36,23 +36,73 @@ class BoxAndBlocks:
     cube_mass_kg: float = 0.01
     rows: int = 3  # rows × rows blocks in a grid in the start compartment
     spacing_m: float = 0.045
+    # A variant for this robot's hand, never the standard test (`fitted`): the box's footprint
+    # (length, width, hence both compartments) times `scale`; `far_dir` the side of the
+    # partition the far compartment is on (−1: −y, the standard layout's); `grid_xy` the blocks'
+    # grid's centre (None: the start compartment's centre).
+    scale: float = 1.0
+    far_dir: int = -1
+    grid_xy: tuple[float, float] | None = None
+
+    @classmethod
+    def fitted(cls, scale: float, grid_xy: tuple[float, float] = (0.55, 0.15),
+               margin_m: float = 0.16, spacing_m: float = 0.045) -> BoxAndBlocks:  # fmt: skip
+        """The variant this hand fits (docs/algorithms.md, Box and Block Test): the footprint
+        scaled by `scale`, the far compartment on +y, and the box placed around the blocks' grid
+        so that its outermost blocks lie `margin_m` from the partition and from the wall away
+        from the robot (+x: the open fingertips reach ~14 cm past the pinch that way). The hand
+        holds a block with its palm and wrist toward the robot and the start compartment's end
+        wall (−x, −y: the forearm comes in from there, low), so a larger box gives it room
+        where it needs it. The grid sits nearer the robot than the standard layout's (0.55,
+        0.15 against 0.62, 0.35) so that the far compartment on +y stays within the arm's
+        reach. Heights and blocks stay the standard's."""
+        base = cls()
+        half_grid = (base.rows - 1) / 2 * spacing_m + base.cube_half_m
+        gx, gy = grid_xy
+        cx = gx + half_grid + margin_m - base.width_m * scale / 2
+        cy = gy + half_grid + margin_m
+        return cls(centre_xy=(cx, cy), scale=scale, far_dir=+1, grid_xy=grid_xy, spacing_m=spacing_m)
 
     @property
     def table_top_m(self) -> float:
         return 0.70
 
-    def far_side(self, pos: np.ndarray) -> bool:
-        """Inside the far compartment (past the partition, within the walls, below their top)."""
+    @property
+    def start_centre(self) -> tuple[float, float]:
+        """Where the blocks' grid is centred: `grid_xy`, or the start compartment's centre."""
+        if self.grid_xy is not None:
+            return self.grid_xy
         cx, cy = self.centre_xy
+        return cx, cy - self.far_dir * self.outer_length_m / 4
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        """The box's centre (the partition's middle)."""
+        return self.centre_xy
+
+    @property
+    def outer_length_m(self) -> float:
+        return self.length_m * self.scale
+
+    @property
+    def outer_width_m(self) -> float:
+        return self.width_m * self.scale
+
+    def _compartment(self, pos: np.ndarray, sign: int) -> bool:
+        """Inside the compartment on the `sign` side of the partition (+1: the far one), within
+        the walls, below their top."""
+        cx, cy = self.centre
         x, y, z = pos
-        return bool(abs(x - cx) < self.width_m / 2 and cy - self.length_m / 2 < y < cy - self.wall_m / 2
+        u = sign * self.far_dir * (y - cy)  # distance from the partition into that compartment
+        return bool(abs(x - cx) < self.outer_width_m / 2 and self.wall_m / 2 < u < self.outer_length_m / 2
                     and z < self.table_top_m + self.wall_height_m)  # fmt: skip
 
+    def far_side(self, pos: np.ndarray) -> bool:
+        """Inside the far compartment (past the partition, within the walls, below their top)."""
+        return self._compartment(pos, +1)
+
     def start_side(self, pos: np.ndarray) -> bool:
-        cx, cy = self.centre_xy
-        x, y, z = pos
-        return bool(abs(x - cx) < self.width_m / 2 and cy + self.wall_m / 2 < y < cy + self.length_m / 2
-                    and z < self.table_top_m + self.wall_height_m)  # fmt: skip
+        return self._compartment(pos, -1)
 
 
 @dataclass(frozen=True)
@@ -66,7 +116,25 @@ class CarryConfig:
     grip_above_m: float = 0.011
     carry_z_m: float = 0.90  # the lift's height: the block's bottom ~4 cm over the partition
     release_z_m: float = 0.86  # over the far compartment: the block falls a few cm
-    release_inset_m: float = 0.09  # the release point, this far from the partition into the far side
+    release_inset_m: float = (
+        0.09  # the release point, this far from the partition into the far side (× scale)
+    )
+
+
+def box_for_scale(scale: float) -> BoxAndBlocks:
+    """The box every party builds from one configured scale: 1.0 the standard box and layout,
+    any other the variant fitted to this hand (`BoxAndBlocks.fitted`)."""
+    if not (np.isfinite(scale) and 1.0 <= scale <= 4.0):
+        raise ValueError(f"box scale {scale}: 1.0 (the standard box) to 4.0")
+    return BoxAndBlocks() if scale == 1.0 else BoxAndBlocks.fitted(scale)
+
+
+def carry_config(box: BoxAndBlocks) -> CarryConfig:
+    """The carry for `box`: the standard's, or, in a scaled box, released at the carry height
+    (the wrist 30 cm behind the pinch would come down on the partition; the block falls ~19 cm
+    into a compartment over twice the standard's length)."""
+    cfg = CarryConfig()
+    return cfg if box.scale == 1.0 else replace(cfg, release_z_m=cfg.carry_z_m)
 
 
 @dataclass(frozen=True)
@@ -81,10 +149,11 @@ class Waypoint:
 def carry_waypoints(block_m: np.ndarray, box: BoxAndBlocks, cfg: CarryConfig) -> list[Waypoint]:
     """The waypoints of one carry of the block seen at `block_m` (its centre)."""
     x, y, z = (float(v) for v in block_m)
-    cx, cy = box.centre_xy
-    drop = np.array(
-        [x if abs(x - cx) < box.width_m / 2 - 0.03 else cx, cy - cfg.release_inset_m, cfg.release_z_m]
-    )
+    cx, cy = box.centre
+    drop = np.array(  # the inset grows with the box: the same place in a larger far compartment
+        [x if abs(x - cx) < box.outer_width_m / 2 - 0.03 else cx,
+         cy + box.far_dir * cfg.release_inset_m * box.scale, cfg.release_z_m]
+    )  # fmt: skip
     return [
         Waypoint("above", np.array([x, y, z + cfg.approach_m]), "open"),
         Waypoint("down", np.array([x, y, z + cfg.grip_above_m]), "open"),
@@ -99,7 +168,12 @@ def carry_waypoints(block_m: np.ndarray, box: BoxAndBlocks, cfg: CarryConfig) ->
 def next_block(seen: dict[str, np.ndarray], box: BoxAndBlocks, skip: set[str]) -> str | None:
     """The block to carry next: of those seen resting in the start compartment (and not given up
     on), the one nearest the partition, then the lowest x (a person works from the near edge)."""
-    left = [(float(p[1]), float(p[0]), n) for n, p in seen.items() if n not in skip and box.start_side(p)]
+    cy = box.centre[1]
+    left = [
+        (abs(float(p[1]) - cy), float(p[0]), n)
+        for n, p in seen.items()
+        if n not in skip and box.start_side(p)
+    ]
     return min(left)[2] if left else None
 
 

@@ -19,7 +19,14 @@ import mujoco
 import numpy as np
 
 from common.kinematics import site_pose
-from common.world.blocks import BoxAndBlocks, CarryConfig, carry_postures, carry_waypoints
+from common.world.blocks import (
+    BoxAndBlocks,
+    box_for_scale,
+    carry_config,
+    carry_postures,
+    carry_waypoints,
+    next_block,
+)
 from services.robot.control import POSTURES
 from services.robot.mjcf import FINGERS
 from services.robot.scene import build_scene, reach_posture
@@ -31,11 +38,13 @@ def _yawed(rotation: np.ndarray, yaw_rad: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ rotation
 
 
-def clearance(yaw_deg: float = 0.0, depth_m: float = 1e-3) -> dict[str, Any]:
-    """Per block, per waypoint: the IK's errors and the robot's contacts deeper than depth_m."""
-    model, objects = build_scene("box_and_blocks")
+def clearance(yaw_deg: float = 0.0, depth_m: float = 1e-3, box: BoxAndBlocks | None = None) -> dict[str, Any]:
+    """Per block, per waypoint: the IK's errors and the robot's contacts deeper than depth_m, in
+    `box` (default: the standard box)."""
+    box = box or BoxAndBlocks()
+    cfg = carry_config(box)
+    model, objects = build_scene("box_and_blocks", box)
     data = mujoco.MjData(model)
-    box, cfg = BoxAndBlocks(), CarryConfig()
     q_pinch = reach_posture("pinch_reach")
     palm = _yawed(site_pose(q_pinch)[1], np.radians(yaw_deg))
     name = lambda kind, i: mujoco.mj_id2name(model, kind, i) or ""  # noqa: E731
@@ -43,8 +52,18 @@ def clearance(yaw_deg: float = 0.0, depth_m: float = 1e-3) -> dict[str, Any]:
     robot = {g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == base}
     hand_q = [int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{f}_j{k}")])
               for f in FINGERS for k in range(4)]  # fmt: skip
+    free_q = {o.name: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{o.name}_free")])
+              for o in objects}  # fmt: skip
+    by_name = {o.name: o for o in objects}
+    seen = {o.name: o.centre for o in objects}
+    order: list[str] = []
+    while (n := next_block(seen, box, set(order))) is not None:  # the order the operator carries them in
+        order.append(n)
     blocks = []
-    for block in objects:
+    for k, block in enumerate(by_name[n] for n in order):
+        for done in order[:k]:  # carried already: lying where they were released
+            drop = carry_waypoints(by_name[done].centre, box, cfg)[-2].pinch_m
+            data.qpos[free_q[done] : free_q[done] + 3] = (drop[0], drop[1], box.table_top_m + box.cube_half_m)
         steps, gesture, q_arm = [], "open", q_pinch
         for posture in carry_postures(carry_waypoints(block.centre, box, cfg), palm, q_pinch):
             gesture = posture.gesture
@@ -65,19 +84,36 @@ def clearance(yaw_deg: float = 0.0, depth_m: float = 1e-3) -> dict[str, Any]:
                           "ik_position_error_mm": round(posture.position_error_m * 1e3, 2),
                           "ik_orientation_error_deg": round(float(np.degrees(posture.orientation_error_rad)), 2)})  # fmt: skip
         reached = all(s["ik_position_error_mm"] < 2.0 and s["ik_orientation_error_deg"] < 2.0 for s in steps)
+        on_box = any(c.split("→")[1] not in by_name for s in steps for c in s["contacts"])
         blocks.append({"block": block.name, "reached": reached, "steps": steps,
-                       "clear": reached and not any(s["contacts"] for s in steps)})  # fmt: skip
-    return {"yaw_deg": yaw_deg, "depth_mm": depth_m * 1e3,
-            "clear_blocks": sum(b["clear"] for b in blocks), "blocks": blocks}  # fmt: skip
+                       "clear": reached and not any(s["contacts"] for s in steps),
+                       "clear_of_box": reached and not on_box})  # fmt: skip
+    worst = lambda key: max(s[key] for b in blocks for s in b["steps"])  # noqa: E731
+    return {"scale": box.scale, "yaw_deg": yaw_deg, "depth_mm": depth_m * 1e3,
+            "clear_blocks": sum(b["clear"] for b in blocks),
+            "clear_of_box_blocks": sum(b["clear_of_box"] for b in blocks), "reached_blocks": sum(b["reached"] for b in blocks),
+            "ik_position_error_mm_max": worst("ik_position_error_mm"),
+            "ik_orientation_error_deg_max": worst("ik_orientation_error_deg"), "blocks": blocks}  # fmt: skip
 
 
-def step_cost(steps: int = 1000, rounds: int = 2) -> dict[str, float]:
+def find_scale(scales: list[float], yaw_deg: float = 0.0) -> dict[str, Any]:
+    """`clearance` of the fitted box at each scale (ascending), and the smallest at which every
+    carry is clear of the box and the table with every waypoint reached (None: none is)."""
+    rows = []
+    for scale in scales:
+        r = clearance(yaw_deg, box=box_for_scale(scale))
+        rows.append({k: v for k, v in r.items() if k != "blocks"} | {"blocks": len(r["blocks"])})
+    smallest = next((r["scale"] for r in rows if r["clear_of_box_blocks"] == r["blocks"]), None)
+    return {"yaw_deg": yaw_deg, "smallest_clear_scale": smallest, "scales": rows}
+
+
+def step_cost(box: BoxAndBlocks | None = None, steps: int = 1000, rounds: int = 2) -> dict[str, float]:
     """CPU µs per 1 ms physics step (`advance`, 2 steps a wake-up, the arm holding, after 1 s
     for the blocks to settle), the two scenes alternated `rounds` times; the best round each."""
     best: dict[str, float] = {}
     for _ in range(rounds):
         for scene in ("default", "box_and_blocks"):
-            sim = RobotSim(scene)
+            sim = RobotSim(scene, box if scene == "box_and_blocks" else None)
             q = sim.q
             for _ in range(500):
                 sim.advance(q, np.zeros(7), "open", 0.0, nstep=2)

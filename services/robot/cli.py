@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from common.cli import CommandLine
+from common.errors import UserError
 
 OUTCOME_GAUGES = ("grasped", "lifted_m", "held_s", "dropped", "released_on_pedestal", "pinch_held_s",
                   "cube_dropped", "held_sim_s", "pinch_held_sim_s")  # fmt: skip
@@ -44,6 +45,10 @@ def register(cli: CommandLine) -> None:
     p.add_argument(
         "--yaw-deg", type=float, default=0.0, help="the palm turned about the vertical from the pinch's"
     )
+    p.add_argument("--box-scale", type=float, default=1.0,
+                   help="the box's footprint × this (1: the standard box; else the variant fitted to this hand)")  # fmt: skip
+    p.add_argument("--find-scale", default="", metavar="S1,S2,...",
+                   help="instead: the smallest of these scales at which every carry is clear of the box")  # fmt: skip
     p.add_argument("--json", action="store_true", help="every block's waypoints and contacts")
     p.set_defaults(func=cmd_bench_bbt_reach)
 
@@ -169,14 +174,36 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_bbt_reach(args: argparse.Namespace) -> int:
-    from services.robot.bbt_reach import clearance, step_cost
+    from common.world.blocks import box_for_scale
+    from services.robot.bbt_reach import clearance, find_scale, step_cost
 
-    result = clearance(args.yaw_deg) | {"step_us": step_cost()}
+    if args.find_scale:
+        try:
+            scales = sorted(float(v) for v in args.find_scale.split(","))
+            box_for_scale(scales[-1]), box_for_scale(scales[0])
+        except ValueError as e:
+            raise UserError(f"--find-scale {args.find_scale!r}: {e}") from None
+        result = find_scale(scales, args.yaw_deg)
+        if args.json:
+            print(json.dumps(result, indent=2))
+            return 0
+        for row in result["scales"]:
+            print(f"scale {row['scale']:.2f}: {row['clear_of_box_blocks']}/{row['blocks']} carries clear of the box, "
+                  f"{row['clear_blocks']} of the other blocks too, {row['reached_blocks']} reached "
+                  f"(IK ≤ {row['ik_position_error_mm_max']} mm, {row['ik_orientation_error_deg_max']}°)")  # fmt: skip
+        print(f"smallest scale with every carry clear of the box: {result['smallest_clear_scale']}")
+        return 0
+    try:
+        box = box_for_scale(args.box_scale)
+    except ValueError as e:
+        raise UserError(f"--box-scale: {e}") from None
+    result = clearance(args.yaw_deg, box=box) | {"step_us": step_cost(box)}
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     print(
-        f"palm yaw {args.yaw_deg:+.0f}°: {result['clear_blocks']}/{len(result['blocks'])} blocks with a clear carry"
+        f"box scale {box.scale:g}, palm yaw {args.yaw_deg:+.0f}°: {result['clear_blocks']}/{len(result['blocks'])} "
+        f"blocks with a clear carry, {result['clear_of_box_blocks']} clear of the box and table"
     )
     for b in result["blocks"]:
         first = next((s for s in b["steps"] if s["contacts"]), None)

@@ -10,6 +10,10 @@ class RobotConfig(ServiceConfig):
     # the world on the table: the main job's ("default") or the Box and Block Test's box with its
     # blocks ("box_and_blocks", `myolink eval bbt`; put lab_assistant off there)
     scene: Literal["default", "box_and_blocks"] = "default"
+    # with scene "box_and_blocks": 1.0 the standard box; any other the box's footprint × this, the
+    # variant fitted to this hand (common/world/blocks.py `box_for_scale`; `myolink eval bbt`
+    # sets the operator's and the trials' to the same)
+    bbt_scale: float = 1.0
     rate_hz: float = 1000.0  # physics and the joint servos (in MuJoCo), 1 ms per step
     # physics steps per wake-up of the loop (Python's share: inputs, setpoints, the grasp force
     # loop): 2 → the loop steps at 500 Hz; 1 is the old 1 kHz Python loop

@@ -75,8 +75,7 @@ def objects_xml(objects: list[GraspObject]) -> str:
 def box_and_blocks_objects(box: BoxAndBlocks) -> list[GraspObject]:
     """The blocks in a grid in the start compartment, resting on the table. The first is named
     "cube": the simulator feeds the weight of the object called that forward in a pinch."""
-    cx, cy = box.centre_xy
-    y0 = cy + box.length_m / 4  # the start compartment's centre
+    cx, y0 = box.start_centre
     offsets = (np.arange(box.rows) - (box.rows - 1) / 2) * box.spacing_m
     h = box.cube_half_m
     grid = [(dx, dy) for dx in offsets for dy in offsets]
@@ -87,11 +86,28 @@ def box_and_blocks_objects(box: BoxAndBlocks) -> list[GraspObject]:
     ]  # fmt: skip
 
 
+TABLE_XY = ((0.4, 1.0), (-0.5, 0.5))  # the main job's table top, x and y ranges (m)
+
+
+def _table_under(box: BoxAndBlocks) -> str:
+    """The main job's table, or, where a scaled box would stand past its edge, one grown to
+    2 cm around the box."""
+    (x0, x1), (y0, y1) = TABLE_XY
+    cx, cy = box.centre
+    hw, hl = (box.outer_width_m + box.wall_m) / 2, (box.outer_length_m + box.wall_m) / 2
+    if x0 <= cx - hw and cx + hw <= x1 and y0 <= cy - hl and cy + hl <= y1:
+        return '<geom name="table" type="box" pos="0.7 0 0.35" size="0.3 0.5 0.35" rgba=".55 .4 .3 1"/>'
+    hw, hl = hw + 0.02, hl + 0.02
+    x0, x1, y0, y1 = min(x0, cx - hw), max(x1, cx + hw), min(y0, cy - hl), max(y1, cy + hl)
+    return (f'<geom name="table" type="box" pos="{(x0 + x1) / 2:.4f} {(y0 + y1) / 2:.4f} 0.35" '
+            f'size="{(x1 - x0) / 2:.4f} {(y1 - y0) / 2:.4f} 0.35" rgba=".55 .4 .3 1"/>')  # fmt: skip
+
+
 def box_and_blocks_xml(box: BoxAndBlocks, objects: list[GraspObject]) -> str:
     """The table, the box's four walls and its partition (static), and the blocks (free)."""
-    cx, cy = box.centre_xy
+    cx, cy = box.centre
     top, t = box.table_top_m, box.wall_m / 2
-    half_l, half_w, wall_h = box.length_m / 2, box.width_m / 2, box.wall_height_m / 2
+    half_l, half_w, wall_h = box.outer_length_m / 2, box.outer_width_m / 2, box.wall_height_m / 2
     walls = [  # (name, centre x, y, half sizes x, y, z)
         ("bbt_wall_px", cx + half_w, cy, t, half_l, wall_h),
         ("bbt_wall_nx", cx - half_w, cy, t, half_l, wall_h),
@@ -99,7 +115,7 @@ def box_and_blocks_xml(box: BoxAndBlocks, objects: list[GraspObject]) -> str:
         ("bbt_wall_ny", cx, cy - half_l, half_w, t, wall_h),
         ("bbt_partition", cx, cy, half_w, t, box.partition_height_m / 2),
     ]
-    parts = ['<geom name="table" type="box" pos="0.7 0 0.35" size="0.3 0.5 0.35" rgba=".55 .4 .3 1"/>']
+    parts = [_table_under(box)]
     parts += [
         f'<geom name="{n}" type="box" pos="{x:.4f} {y:.4f} {top + hz:.4f}" size="{hx:.4f} {hy:.4f} {hz:.4f}" '
         f'rgba=".6 .45 .3 1"/>'
@@ -118,12 +134,13 @@ def box_and_blocks_xml(box: BoxAndBlocks, objects: list[GraspObject]) -> str:
 SCENES = ("default", "box_and_blocks")
 
 
-def build_scene(variant: str = "default"):
+def build_scene(variant: str = "default", box: BoxAndBlocks | None = None):
     """The MuJoCo model and its free objects: the main job's table ("default"), or the Box and
-    Block Test's box ("box_and_blocks")."""
+    Block Test's box ("box_and_blocks"; `box`: its geometry, by default the standard box)."""
     if variant == "box_and_blocks":
-        objects = box_and_blocks_objects(BoxAndBlocks())
-        return build(box_and_blocks_xml(BoxAndBlocks(), objects)), objects
+        box = box or BoxAndBlocks()
+        objects = box_and_blocks_objects(box)
+        return build(box_and_blocks_xml(box, objects)), objects
     if variant != "default":
         raise ValueError(f"scene {variant!r}: one of {', '.join(SCENES)}")
     objects = place_objects()

@@ -13,10 +13,12 @@ import threading
 import numpy as np
 
 from common import streams
+from common.errors import UserError
 from common.messages import HandIntent, Header, JointTarget, RobotState
 from common.messages.robot import RobotScene
 from common.outbox import Outbox
 from common.service import Service
+from common.world.blocks import box_for_scale
 from common.world.scenario import LIFT_MIN_M
 from services.robot import viewer_scene
 from services.robot.config import RobotConfig
@@ -32,7 +34,11 @@ class RobotService(Service[RobotConfig]):
     config_type = RobotConfig
 
     def start(self) -> None:
-        self.sim = RobotSim(self.config.scene)
+        try:
+            box = box_for_scale(self.config.bbt_scale)
+        except ValueError as e:
+            raise UserError(f"robot.bbt_scale: {e}") from None
+        self.sim = RobotSim(self.config.scene, box)
         self._lock = threading.Lock()
         self._target: JointTarget | None = None
         self._target_new = False

@@ -9,6 +9,7 @@ import time
 import mujoco
 import numpy as np
 
+from common.world.blocks import BoxAndBlocks
 from services.robot.assistant import AssistantRules, needs_reset
 from services.robot.control import (
     FINGER_RATE_RAD_S,
@@ -40,10 +41,12 @@ def _span(index: np.ndarray) -> slice:
 
 
 class RobotSim:
-    def __init__(self, scene: str = "default") -> None:
-        """`scene`: the main job's table ("default") or the Box and Block Test ("box_and_blocks")."""
+    def __init__(self, scene: str = "default", box: BoxAndBlocks | None = None) -> None:
+        """`scene`: the main job's table ("default") or the Box and Block Test ("box_and_blocks";
+        `box`: its geometry, by default the standard box)."""
         self.scene = scene
-        self.model, self.objects = build_scene(scene)
+        self.box = box or BoxAndBlocks()
+        self.model, self.objects = build_scene(scene, self.box)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = m.opt.timestep

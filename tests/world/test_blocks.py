@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from common.kinematics import PINCH_CENTRE_M, site_pose, solve_site
-from common.world.blocks import BoxAndBlocks, CarryConfig, carry_postures, carry_waypoints, next_block
+from common.world.blocks import (
+    BoxAndBlocks,
+    CarryConfig,
+    box_for_scale,
+    carry_config,
+    carry_postures,
+    carry_waypoints,
+    next_block,
+)
 from services.robot.mjcf import site_pose as mujoco_site_pose
 from services.robot.scene import box_and_blocks_objects, reach_posture
 
@@ -63,3 +71,21 @@ def test_the_next_block_is_the_nearest_the_partition_and_given_up_blocks_are_ski
     assert next_block(seen, box, {first}) != first
     carried = {n: np.array([box.centre_xy[0], box.centre_xy[1] - 0.1, 0.7125]) for n in seen}
     assert next_block(carried, box, set()) is None  # all on the far side: nothing left to carry
+
+
+def test_the_standard_box_is_unchanged_by_the_scale_and_the_scaled_one_grows_around_its_blocks():
+    standard = BoxAndBlocks()
+    assert box_for_scale(1.0) == standard and standard.centre == standard.centre_xy
+    assert standard.start_centre == (0.62, 0.22 + 0.537 / 4)
+    fitted = box_for_scale(2.5)
+    assert fitted.outer_length_m == pytest.approx(2.5 * 0.537) and fitted.outer_width_m == pytest.approx(
+        2.5 * 0.254
+    )
+    assert fitted.wall_height_m == standard.wall_height_m and fitted.cube_half_m == standard.cube_half_m
+    # the far compartment is past the partition on +y there, and every block starts on the start side
+    blocks = box_and_blocks_objects(fitted)
+    assert all(fitted.start_side(b.centre) and not fitted.far_side(b.centre) for b in blocks)
+    drop = carry_waypoints(blocks[0].centre, fitted, carry_config(fitted))[-2].pinch_m
+    assert drop[1] > fitted.centre[1] and fitted.far_side(np.r_[drop[:2], 0.7125])
+    with pytest.raises(ValueError, match="standard box"):
+        box_for_scale(0.5)
