@@ -617,7 +617,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--repeat", type=int, default=1, help="runs per cell, seeds SEED, SEED+1, ... (95 %% CIs from 2)"
     )
     p.add_argument("--seed", type=int, default=0, help="the first seed")
-    p.add_argument("--task", choices=["fitts", "tac", "motion"],
+    p.add_argument("--task", choices=["fitts", "tac", "motion", "bbt"],
                    help="run an online test per run (`myolink eval TASK`, closed-loop operator) instead of `up`")  # fmt: skip
     p.add_argument("--jobs", type=int, default=1,
                    help="runs at once (each a whole system: on 2 cores keep 1 for latency figures)")  # fmt: skip

@@ -11,9 +11,10 @@ writes a JSON, a Markdown table (mean ± 95 % CI per cell, Student's t over the 
 outcome and force error against the value (the 100–125 ms optimal-delay band of Farrell & Weir
 2007 marked on delay sweeps), the pooled actuation-latency distributions, the per-hop breakdown.
 
-With `--task fitts|tac|motion` each run is an online test instead (`myolink eval TASK`: the
+With `--task fitts|tac|motion|bbt` each run is an online test instead (`myolink eval TASK`: the
 closed-loop operator and the trials service, services/trials/), and a cell reports the test's
-metrics (throughput, completion rate, times, overshoots, path efficiency). Each value is then
+metrics (throughput, completion rate, times, overshoots, path efficiency; for bbt the blocks
+carried in 60 s, lifts, drops, grasp and transport times). Each value is then
 compared with the first one (difference of means, Welch's 95 % CI): `shape` says which values
 differ, so "flat, then falling" (Farrell & Weir 2007) is read off the data, not the eye.
 """
@@ -98,12 +99,14 @@ METRICS: dict[str, Callable[[dict], float | None]] = {
 }
 # what an online test's cell reports (services/trials/protocols.py)
 TASK_METRICS = ("throughput_bps", "completion_rate", "movement_time_s", "completion_time_s", "selection_time_s",
-                "overshoots_per_trial", "path_efficiency", "trials")  # fmt: skip
+                "overshoots_per_trial", "path_efficiency", "trials",
+                "blocks", "lifts", "drops", "grasp_s_mean", "transport_s_mean")  # fmt: skip
 for _name in TASK_METRICS:
     METRICS[_name] = lambda r, name=_name: r.get("trials", {}).get(name)
 # the metric whose curve against the swept value a study is about, and the one beside it
 HEADLINE = {None: ("held_s", "force_rmse_n"), "fitts": ("throughput_bps", "completion_rate"),
-            "tac": ("completion_time_s", "completion_rate"), "motion": ("completion_time_s", "completion_rate")}  # fmt: skip
+            "tac": ("completion_time_s", "completion_rate"), "motion": ("completion_time_s", "completion_rate"),
+            "bbt": ("blocks", "transport_s_mean")}  # fmt: skip
 
 
 def mean_ci(values: list[float]) -> dict[str, Any]:
@@ -238,6 +241,9 @@ COLUMNS: dict[str | None, tuple[tuple[str, str, int], ...]] = {
             ("trials", "trials/run", 1)),
     "motion": (("completion_rate", "completion", 2), ("selection_time_s", "selection time s", 2),
                ("completion_time_s", "completion time s", 2), ("trials", "trials/run", 1)),
+    "bbt": (("blocks", "blocks in 60 s", 2), ("lifts", "lifts", 1), ("drops", "drops", 1),
+            ("grasp_s_mean", "grasp s", 2), ("transport_s_mean", "transport s", 2),
+            ("IMU_to_joint_p50_ms", "IMU→joint p50 ms", 1)),
 }  # fmt: skip
 
 

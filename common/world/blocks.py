@@ -46,7 +46,8 @@ class BoxAndBlocks:
 
     @classmethod
     def fitted(cls, scale: float, grid_xy: tuple[float, float] = (0.55, 0.15),
-               margin_m: float = 0.16, spacing_m: float = 0.045) -> BoxAndBlocks:  # fmt: skip
+               margin_m: float = 0.14, spacing_m: float = 0.09, cube_half_m: float = 0.02,
+               partition_margin_m: float | None = 0.08) -> BoxAndBlocks:  # fmt: skip
         """The variant this hand fits (docs/algorithms.md, Box and Block Test): the footprint
         scaled by `scale`, the far compartment on +y, and the box placed around the blocks' grid
         so that its outermost blocks lie `margin_m` from the partition and from the wall away
@@ -57,11 +58,13 @@ class BoxAndBlocks:
         0.15 against 0.62, 0.35) so that the far compartment on +y stays within the arm's
         reach. Heights and blocks stay the standard's."""
         base = cls()
-        half_grid = (base.rows - 1) / 2 * spacing_m + base.cube_half_m
+        half_grid = (base.rows - 1) / 2 * spacing_m + cube_half_m
         gx, gy = grid_xy
         cx = gx + half_grid + margin_m - base.width_m * scale / 2
-        cy = gy + half_grid + margin_m
-        return cls(centre_xy=(cx, cy), scale=scale, far_dir=+1, grid_xy=grid_xy, spacing_m=spacing_m)
+        cy = gy + half_grid + (margin_m if partition_margin_m is None else partition_margin_m)
+        mass = base.cube_mass_kg * (cube_half_m / base.cube_half_m) ** 3  # wood, as the standard's
+        return cls(centre_xy=(cx, cy), scale=scale, far_dir=+1, grid_xy=grid_xy, spacing_m=spacing_m,
+                   cube_half_m=cube_half_m, cube_mass_kg=mass)  # fmt: skip
 
     @property
     def table_top_m(self) -> float:
@@ -119,6 +122,7 @@ class CarryConfig:
     release_inset_m: float = (
         0.09  # the release point, this far from the partition into the far side (× scale)
     )
+    palm_pitch_rad: float = 0.0  # the pinch's palm turned fingers-down by this (about its own z)
 
 
 def box_for_scale(scale: float) -> BoxAndBlocks:
@@ -129,12 +133,33 @@ def box_for_scale(scale: float) -> BoxAndBlocks:
     return BoxAndBlocks() if scale == 1.0 else BoxAndBlocks.fitted(scale)
 
 
+PINCH_CLEARANCE_M = 0.0235  # the pinch centre's lowest height over the table: the palm's edge 2.3 cm under it
+FINGERTIP_DROP_M = (
+    0.01  # with the palm pitched (below), the open index tip 1.6 cm lower: the pinch that much higher
+)
+
+
 def carry_config(box: BoxAndBlocks) -> CarryConfig:
     """The carry for `box`: the standard's, or, in a scaled box, released at the carry height
     (the wrist 30 cm behind the pinch would come down on the partition; the block falls ~19 cm
     into a compartment over twice the standard's length)."""
     cfg = CarryConfig()
-    return cfg if box.scale == 1.0 else replace(cfg, release_z_m=cfg.carry_z_m)
+    if box.scale == 1.0:
+        return cfg
+    # the pinch centre as low as the palm lets it (its lower edge 2.3 cm under it), or at a
+    # larger block's centre
+    grip_above = max(PINCH_CLEARANCE_M - box.cube_half_m, 0.0) + FINGERTIP_DROP_M
+    # fingers ~10° down: the wrist 5.6 cm higher, so the forearm clears the near wall; the open
+    # fingertips, 9 cm past the pinch, 1.6 cm lower, still over the table
+    return replace(cfg, release_z_m=cfg.carry_z_m, grip_above_m=grip_above, palm_pitch_rad=0.17)
+
+
+def carry_palm(pinch_palm: np.ndarray, cfg: CarryConfig) -> np.ndarray:
+    """The palm's rotation on a carry: the main job's pinch palm, pitched by `palm_pitch_rad`
+    about its own z (the pinch line; Rodrigues' formula)."""
+    k, t = pinch_palm[:, 2], cfg.palm_pitch_rad
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return (np.eye(3) + np.sin(t) * kx + (1 - np.cos(t)) * kx @ kx) @ pinch_palm
 
 
 @dataclass(frozen=True)
@@ -155,6 +180,9 @@ def carry_waypoints(block_m: np.ndarray, box: BoxAndBlocks, cfg: CarryConfig) ->
          cy + box.far_dir * cfg.release_inset_m * box.scale, cfg.release_z_m]
     )  # fmt: skip
     return [
+        Waypoint(
+            "approach", np.array([x, y, cfg.carry_z_m]), "open"
+        ),  # come down on it from the carry height
         Waypoint("above", np.array([x, y, z + cfg.approach_m]), "open"),
         Waypoint("down", np.array([x, y, z + cfg.grip_above_m]), "open"),
         Waypoint("grip", None, "pinch"),
@@ -167,13 +195,13 @@ def carry_waypoints(block_m: np.ndarray, box: BoxAndBlocks, cfg: CarryConfig) ->
 
 def next_block(seen: dict[str, np.ndarray], box: BoxAndBlocks, skip: set[str]) -> str | None:
     """The block to carry next: of those seen resting in the start compartment (and not given up
-    on), the one nearest the partition, then the lowest x (a person works from the near edge)."""
+    on), the one nearest the partition, then the lowest x (a person works from the near edge). In
+    the fitted box the one farthest from it: this hand's palm and wrist hang 20–30 cm toward the
+    start compartment's end wall from the block it holds, over the blocks on that side."""
     cy = box.centre[1]
-    left = [
-        (abs(float(p[1]) - cy), float(p[0]), n)
-        for n, p in seen.items()
-        if n not in skip and box.start_side(p)
-    ]
+    sign = 1.0 if box.scale == 1.0 else -1.0
+    left = [(sign * abs(float(p[1]) - cy), float(p[0]), n) for n, p in seen.items()
+            if n not in skip and box.start_side(p)]  # fmt: skip
     return min(left)[2] if left else None
 
 

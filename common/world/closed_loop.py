@@ -51,6 +51,8 @@ import msgspec
 import numpy as np
 
 from common.arm_model import N_JOINTS
+from common.world.block_carrier import BbtOperatorConfig, BlockCarrier
+from common.world.blocks import box_for_scale
 from common.world.scenario import Phase, Scenario, Script, ScriptState, min_jerk
 
 # the main job's reach posture (its scenario's "reach" phase): the online tests' centre
@@ -89,7 +91,10 @@ class ClosedLoopConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True)
     # start (posture, gesture, force), reached with the phase's move_s and corrected from what it
     # sees; "targets": after calibration, go home and follow an online test's targets
     # (protocol/target; `myolink eval` sets it)
-    follow: Literal["targets", "scenario"] = "scenario"
+    # "bbt": after calibration, go home and, once the Box and Block Test's cue shows, carry
+    # blocks over the partition (common/world/block_carrier.py; `myolink eval bbt` sets it)
+    follow: Literal["targets", "scenario", "bbt"] = "scenario"
+    bbt: BbtOperatorConfig = msgspec.field(default_factory=BbtOperatorConfig)
     # "scenario": how close it wants the robot to each posture; it corrects a seen error over half
     # of it. 0.05 rad left up to 1.4° per joint (~1.5 cm at the hand from the shoulder), about the
     # open hand's clearance around the cylinder
@@ -104,6 +109,7 @@ class Seen:
     joint_rad: np.ndarray
     joint_vel_rad_s: np.ndarray
     grasp_force_n: float
+    objects: dict[str, np.ndarray] = field(default_factory=dict)  # the blocks (Box and Block mode)
 
 
 @dataclass
@@ -117,6 +123,10 @@ class Goal:
     gesture: str
     force_n: float
     shown_s: float
+    move_s: float | None = None  # the first sub-movement's duration (None: its natural pace)
+    # the operator's own goal stays within this of the target (None: unbounded): a robot held
+    # up by the box would otherwise wind the corrections up (seen live: the arm flung 60 cm off)
+    max_offset_rad: float | None = None
 
 
 @dataclass
@@ -203,6 +213,10 @@ class ClosedLoopScript:
             self.plan.add_segment(_Segment(self.calibrated_s, 1e-3, start, start))
             self._own_goal = start.copy()
         self._set_gesture(self.calibrated_s, "rest", 0.0)
+        self.carrier = (BlockCarrier(cfg.bbt, box_for_scale(cfg.bbt.bbt_scale), np.random.default_rng(rng.integers(1 << 32)))
+                        if cfg.follow == "bbt" else None)  # fmt: skip
+        self._bbt_go_s: float | None = None  # when the test's cue was seen (None: not running)
+        self._bbt_steps = 0
 
     def _scenario_cues(self, scenario: Scenario, first: int) -> list[tuple[float, float, Goal]]:
         """(start in the scenario's time, move_s, goal) per phase after the calibration: the main
@@ -241,16 +255,27 @@ class ClosedLoopScript:
 
     # -- what it perceives --------------------------------------------------------------------
     def see(
-        self, t_s: float, joint_rad: list[float], joint_vel_rad_s: list[float], grasp_force_n: float
-    ) -> None:
+        self, t_s: float, joint_rad: list[float], joint_vel_rad_s: list[float], grasp_force_n: float,
+        objects: dict[str, list[float]] | None = None,
+    ) -> None:  # fmt: skip
         """The robot as published, arriving at operator time t_s (perception delay still to come)."""
         q, qd = np.asarray(joint_rad, dtype=float), np.asarray(joint_vel_rad_s, dtype=float)
         if q.shape != (N_JOINTS,) or qd.shape != (N_JOINTS,) or not np.isfinite(q).all():
             return
-        self._seen.append(Seen(t_s, q, qd, float(grasp_force_n)))
+        seen = {}
+        if self.carrier is not None and objects:
+            seen = {n: np.asarray(p, dtype=float) for n, p in objects.items() if len(p) == 3}
+        self._seen.append(Seen(t_s, q, qd, float(grasp_force_n), seen))
 
     def show(self, t_s: float, goal: Goal) -> None:
-        """A target appears (a new trial) or changes."""
+        """A target appears (a new trial) or changes. In the Box and Block mode a test's target
+        is its cue (carry from now on) and a rest (trial < 0) its end."""
+        if self.carrier is not None:
+            if goal.trial >= 0 and self._bbt_go_s is None:
+                self._bbt_go_s = t_s
+            elif goal.trial < 0:
+                self._bbt_go_s = None
+            return
         if self.goal is None or goal.trial != self.goal.trial:
             goal.shown_s = t_s
             self.goal = goal
@@ -272,7 +297,28 @@ class ClosedLoopScript:
         if best is None:
             return None
         noise = self.cfg.perception_noise_rad * self._rng.standard_normal(N_JOINTS)
-        return Seen(best.t_s, best.joint_rad + noise, best.joint_vel_rad_s, best.grasp_force_n)
+        return Seen(best.t_s, best.joint_rad + noise, best.joint_vel_rad_s, best.grasp_force_n, best.objects)
+
+    def _carry(self, now_s: float) -> None:
+        """The Box and Block mode: the carrier's next step, as this operator's own goal."""
+        go = self._bbt_go_s
+        if go is None or now_s < go + self.cfg.reaction_time_s:
+            return
+        view = self._view(now_s)
+        if view is None or not view.objects:
+            return
+        nxt = self.carrier.next_goal(now_s, view.joint_rad, view.joint_vel_rad_s, view.objects,
+                                     self.cfg.settle_speed_rad_s)  # fmt: skip
+        if nxt is None:
+            return
+        step, first = nxt
+        self._bbt_steps += 1
+        force = self.cfg.bbt.force_n if step.posture.gesture == "pinch" else 0.0
+        # a carry's first step waits for a reaction time; the others are a planned sequence
+        shown = now_s if first else now_s - self.cfg.reaction_time_s
+        self.goal = Goal(self._bbt_steps, step.joint_rad, np.ones(N_JOINTS, bool),
+                         np.full(N_JOINTS, step.tolerance_rad), step.posture.gesture, force, shown,
+                         step.move_s, self.cfg.bbt.max_offset_rad)  # fmt: skip
 
     # -- what it decides ----------------------------------------------------------------------
     def update(self, now_s: float) -> None:
@@ -282,6 +328,8 @@ class ClosedLoopScript:
             return
         if self._cues is not None:
             self._cue_self(now_s)
+        if self.carrier is not None:
+            self._carry(now_s)
         goal = self.goal
         if goal is None:
             return
@@ -299,7 +347,7 @@ class ClosedLoopScript:
                 # a cued move of the main job is a planned reach to a known posture, as long as the
                 # phase says; only corrections are judged from the view
                 seen_q = view.joint_rad if view is not None and self._cues is None else self._own_goal
-                duration = self._phase_move_s if self._cues is not None else None
+                duration = self._phase_move_s if self._cues is not None else goal.move_s
                 self._submove(act_s, np.where(goal.mask, goal.joint_rad - seen_q, 0.0), duration)
             return
         view = self._view(now_s)
@@ -337,6 +385,9 @@ class ClosedLoopScript:
         pace = min(1.0, natural_s / duration_s) if duration_s else 1.0
         sigma = cfg.motor_noise * pace * amplitude + np.where(amplitude > 0, cfg.motor_noise_floor_rad, 0.0)
         q1 = self._own_goal + correction + sigma * self._rng.standard_normal(N_JOINTS)
+        goal = self.goal
+        if goal is not None and goal.max_offset_rad is not None:  # anti-windup (Goal.max_offset_rad)
+            q1 = np.clip(q1, goal.joint_rad - goal.max_offset_rad, goal.joint_rad + goal.max_offset_rad)
         duration = duration_s or max(cfg.min_move_s, float(np.max(np.abs(q1 - q0))) / cfg.mean_speed_rad_s)
         self.plan.add_segment(_Segment(start_s, duration, q0, q1))
         self._own_goal = q1

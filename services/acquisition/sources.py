@@ -78,7 +78,7 @@ class SyntheticSource:
         """The robot's state as it arrives (the operator's eyes; its perception delay is its own)."""
         if self.op.closed_loop is not None:
             self.op.closed_loop.see((now_ns - self.t0_ns) / 1e9, state.joint_rad, state.joint_vel_rad_s,
-                                    state.grasp_force_n)  # fmt: skip
+                                    state.grasp_force_n, state.object_pos_m)  # fmt: skip
 
     def show(self, target: TrialTarget, now_ns: int) -> None:
         """An online test's target as it arrives (what a person would see on the display)."""

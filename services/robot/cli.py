@@ -49,6 +49,8 @@ def register(cli: CommandLine) -> None:
                    help="the box's footprint × this (1: the standard box; else the variant fitted to this hand)")  # fmt: skip
     p.add_argument("--find-scale", default="", metavar="S1,S2,...",
                    help="instead: the smallest of these scales at which every carry is clear of the box")  # fmt: skip
+    p.add_argument("--drive", action="store_true",
+                   help="also drive the simulator through every carry by reference (no operator): what lands")  # fmt: skip
     p.add_argument("--json", action="store_true", help="every block's waypoints and contacts")
     p.set_defaults(func=cmd_bench_bbt_reach)
 
@@ -175,7 +177,7 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
 
 def cmd_bench_bbt_reach(args: argparse.Namespace) -> int:
     from common.world.blocks import box_for_scale
-    from services.robot.bbt_reach import clearance, find_scale, step_cost
+    from services.robot.bbt_reach import clearance, drive_carries, find_scale, step_cost
 
     if args.find_scale:
         try:
@@ -198,6 +200,8 @@ def cmd_bench_bbt_reach(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UserError(f"--box-scale: {e}") from None
     result = clearance(args.yaw_deg, box=box) | {"step_us": step_cost(box)}
+    if args.drive:
+        result["driven"] = drive_carries(box)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -214,6 +218,12 @@ def cmd_bench_bbt_reach(args: argparse.Namespace) -> int:
         print(f"  {b['block']:7s} {where}")
     print("physics step, CPU µs per 1 ms (best of 2, alternated): "
           + ", ".join(f"{k} {v}" for k, v in result["step_us"].items()))  # fmt: skip
+    if args.drive:
+        d = result["driven"]
+        print(f"driven by reference: {d['landed_far']}/{len(d['blocks'])} landed in the far compartment")
+        for r in d["blocks"]:
+            print(f"  {r['block']:7s} {'far' if r['landed_far'] else 'not far'}, lifted {r['lifted_m'] * 100:.1f} cm, "
+                  f"peak touch {r['peak_touch_n']} N, arm lag {r['arm_lag_rad']} rad")  # fmt: skip
     return 0
 
 

@@ -108,3 +108,34 @@ def score(rows: list[Carry], start_s: float, duration_s: float = 60.0) -> dict[s
         "transport_s_mean": mean([c.transport_s for c in counted if c.transport_s is not None]),
         "rows": [asdict(c) for c in rows],
     }
+
+
+class BlocksSeen:
+    """The blocks' positions and the hand's gesture from robot/state over a test (times in s from
+    the cue, by the robot's own send stamps), as the arrays `carries` takes."""
+
+    def __init__(self) -> None:
+        self._t: list[float] = []
+        self._pos: dict[str, list[list[float]]] = {}
+        self._gestures: list[str] = []
+
+    @property
+    def count(self) -> int:
+        return len(self._t)
+
+    def add(self, t_s: float, state) -> None:
+        """One robot/state (a RobotState): kept from the cue on, if it names every block seen so far."""
+        if t_s < 0 or not state.object_pos_m:
+            return
+        if self._pos and set(state.object_pos_m) != set(self._pos):
+            return
+        self._t.append(t_s)
+        self._gestures.append(state.gesture)
+        for name, p in state.object_pos_m.items():
+            self._pos.setdefault(name, []).append(list(p))
+
+    def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray], list[str]]:
+        t = np.asarray(self._t, dtype=float)
+        order = np.argsort(t, kind="stable")  # states may arrive out of order by a little
+        pos = {n: np.asarray(p, dtype=float)[order] for n, p in self._pos.items()}
+        return t[order], pos, [self._gestures[i] for i in order]

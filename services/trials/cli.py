@@ -25,18 +25,23 @@ SERVICES = {
     "fitts": "recorder,robot,arm_tracker,acquisition,trials",
     "tac": "recorder,robot,arm_tracker,acquisition,trials",
     "motion": "recorder,robot,arm_tracker,hand_tracker,acquisition,trials",
+    "bbt": "recorder,robot,arm_tracker,hand_tracker,acquisition,trials",
 }
+BBT_SCALE = 3.0  # the box fitted to this hand (docs/algorithms.md, Box and Block Test)
 
 
 def register(cli: CommandLine) -> None:
     for task, text in (("fitts", "Fitts' law on the robot's elbow: throughput, completion, overshoots"),
                        ("tac", "Target Achievement Control: reach a 3-joint posture and dwell"),
-                       ("motion", "the Motion Test: selection and completion time of cued gestures")):  # fmt: skip
+                       ("motion", "the Motion Test: selection and completion time of cued gestures"),
+                       ("bbt", "the Box and Block Test (a box fitted to this hand): blocks carried in 60 s")):  # fmt: skip
         p = cli.add(task, cmd_eval, f"{text} (live system; JSON + PNG)", parent=cli.eval)
         p.set_defaults(task=task)
-        p.add_argument(
-            "--duration", type=float, default=45.0, help="seconds of the whole run (~16 s are warm-up)"
-        )
+        p.add_argument("--duration", type=float, default=85.0 if task == "bbt" else 45.0,
+                       help="seconds of the whole run (~16 s are warm-up)")  # fmt: skip
+        if task == "bbt":
+            p.add_argument("--box-scale", type=float, default=BBT_SCALE,
+                           help="the box's footprint × this (1: the standard box, which this hand cannot work in)")  # fmt: skip
         p.add_argument("--seed", type=int, default=0, help="the operator's, the trials' and the faults' seed")
         p.add_argument("--source", choices=["closed_loop", "scripted", "lsl"], default="closed_loop",
                        help="who does the test: the closed-loop synthetic operator, or a person through LSL")  # fmt: skip
@@ -122,7 +127,12 @@ def up_argv(args: argparse.Namespace, run_dir: Path) -> list[str]:
         sets.append('acquisition.source="lsl"')
     else:
         sets.append(f'acquisition.synthetic.operator="{args.source}"')
-        sets.append('acquisition.synthetic.closed_loop.follow="targets"')  # the test's, not the scenario's
+        follow = "bbt" if args.task == "bbt" else "targets"  # the test's, not the scenario's
+        sets.append(f'acquisition.synthetic.closed_loop.follow="{follow}"')
+    if args.task == "bbt":  # one box for the robot, the operator and the count; nobody puts blocks back
+        scale = args.box_scale
+        sets += ['robot.scene="box_and_blocks"', "robot.lab_assistant=false", f"robot.bbt_scale={scale}",
+                 f"trials.bbt.scale={scale}", f"acquisition.synthetic.closed_loop.bbt.bbt_scale={scale}"]  # fmt: skip
     argv = [sys.executable, "-m", "common.cli", "up", "--json", "--no-floor", "--duration", str(args.duration),
             "--services", args.services or SERVICES[args.task]]  # fmt: skip
     if args.no_progress:
@@ -140,6 +150,13 @@ def up_argv(args: argparse.Namespace, run_dir: Path) -> list[str]:
 def cmd_eval(args: argparse.Namespace) -> int:
     if args.duration <= 0:
         raise UserError("--duration must be positive")
+    if args.task == "bbt":
+        from common.world.blocks import box_for_scale
+
+        try:
+            box_for_scale(args.box_scale)
+        except ValueError as e:
+            raise UserError(f"--box-scale: {e}") from None
     out = Path(args.out or f"runs/eval-{args.task}")
     out.mkdir(parents=True, exist_ok=True)
     done = subprocess.run(
@@ -151,7 +168,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     trials = summary.get("trials")
     if not trials:
         raise UserError(f"the run left no trials (see {out}/logs/trials.log)")
-    trials["plots"] = [plot(trials, out / "trials.png")]
+    trials["plots"] = [(plot_bbt if args.task == "bbt" else plot)(trials, out / "trials.png")]
     (out / "trials.json").write_text(json.dumps(trials, indent=2))
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -177,6 +194,33 @@ def summary_lines(summary: dict) -> list[str]:
     m = t["metrics"]
     parts = [f"{k} {v}" for k, v in m.items() if not isinstance(v, dict)]
     return [f"  trials ({t['task']}): " + ", ".join(parts)]
+
+
+def plot_bbt(trials: dict, path: Path) -> str:
+    """Per carry: grasp and transport time, and where it landed (counted, dropped, in flight)."""
+    from common.plots import figure, save
+
+    rows, m = trials["rows"], trials["metrics"]
+    fig, axes = figure(1, 2, size=(11, 4))
+    ax = axes[0][0]
+    colour = ["tab:green" if r["counted"] else ("tab:red" if r["dropped"] else "tab:gray") for r in rows]
+    ax.bar(range(len(rows)), [r["grasp_s"] or 0.0 for r in rows], color="tab:blue", label="grasp")
+    ax.bar(range(len(rows)), [r["transport_s"] or 0.0 for r in rows], bottom=[r["grasp_s"] or 0.0 for r in rows],
+           color=colour, label="transport (green: counted, red: dropped, grey: not landed)")  # fmt: skip
+    ax.set_xlabel("lift")
+    ax.set_ylabel("s")
+    ax.legend(fontsize=7)
+    ax.set_title(
+        f"box and blocks (scale {m.get('box_scale')}): {m.get('blocks', 0)} blocks in {m.get('duration_s')} s"
+    )
+    ax = axes[0][1]
+    ax.plot([r["lift_s"] for r in rows], range(1, len(rows) + 1), "o-", label="lifts")
+    landed = sorted(r["landed_s"] for r in rows if r["counted"])
+    ax.step(landed, range(1, len(landed) + 1), where="post", label="counted landings")
+    ax.set_xlabel("s from the cue")
+    ax.set_ylabel("cumulative")
+    ax.legend(fontsize=8)
+    return str(save(fig, path))
 
 
 def plot(trials: dict, path: Path) -> str:

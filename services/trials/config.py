@@ -46,9 +46,18 @@ class MotionConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     force_n: float = 8.0
 
 
+class BbtConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """The Box and Block Test (Mathiowetz et al. 1985) in the robot's scene: blocks carried over
+    the partition in `duration_s`, counted from the blocks' positions on robot/state."""
+
+    duration_s: float = 60.0
+    # the box, as the robot builds it (robot.bbt_scale; `myolink eval bbt` sets both)
+    scale: float = 1.0
+
+
 class TrialsConfig(ServiceConfig):
     rate_hz: float = 100.0
-    task: Literal["fitts", "tac", "motion"] = "fitts"
+    task: Literal["fitts", "tac", "motion", "bbt"] = "fitts"
     seed: int = 0
     n_trials: int = 0  # 0: as many as fit before the run ends
     # the test starts once the robot's arm has tracked for this long (the operator's calibration
@@ -60,3 +69,4 @@ class TrialsConfig(ServiceConfig):
     fitts: FittsConfig = msgspec.field(default_factory=FittsConfig)
     tac: TacConfig = msgspec.field(default_factory=TacConfig)
     motion: MotionConfig = msgspec.field(default_factory=MotionConfig)
+    bbt: BbtConfig = msgspec.field(default_factory=BbtConfig)

@@ -101,7 +101,15 @@ def motion_trials(cfg: TrialsConfig, n: int, rng: np.random.Generator) -> list[T
     return out
 
 
-TRIALS = {"fitts": fitts_trials, "tac": tac_trials, "motion": motion_trials}
+def bbt_trials(cfg: TrialsConfig, n: int, rng: np.random.Generator) -> list[TrialSpec]:
+    """One trial: the test's cue, shown for its whole duration (the operator carries while it
+    shows; the count is the blocks', services/trials/bbt.py)."""
+    home = list(cfg.home_posture_rad)
+    return [TrialSpec(0, home, [0.0] * N_JOINTS, 0.0, cfg.bbt.duration_s, gesture="open",
+                      label=f"box and blocks: carry blocks over the partition for {cfg.bbt.duration_s:g} s")]  # fmt: skip
+
+
+TRIALS = {"fitts": fitts_trials, "tac": tac_trials, "motion": motion_trials, "bbt": bbt_trials}
 
 
 @dataclass

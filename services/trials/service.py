@@ -19,6 +19,8 @@ import numpy as np
 from common import streams
 from common.messages import HandIntent, Header, RobotState, TrialTarget
 from common.service import Service
+from common.world.blocks import box_for_scale
+from services.trials.bbt import BlocksSeen, carries, score
 from services.trials.config import TrialsConfig
 from services.trials.protocols import TRIALS, MotionTrial, PostureTrial, TrialSpec, summarise
 
@@ -45,6 +47,7 @@ class TrialsService(Service[TrialsConfig]):
         self._last_msg: TrialTarget | None = None
         self._held: tuple[int, str] | None = None  # (next decision's time, ns; the gesture held)
         self._last_intent_ns = 0
+        self._bbt = BlocksSeen() if cfg.task == "bbt" else None
 
     def _robot_sent_ns(self, msg: RobotState, recv_ns: int) -> int:
         """When the robot published this state, on our clock (its hop's send stamp, through the
@@ -79,7 +82,10 @@ class TrialsService(Service[TrialsConfig]):
             return
         trial, spec = self._trial, self._trial.spec
         done = False
-        if isinstance(trial, PostureTrial):
+        if self._bbt is not None:
+            for s in states:
+                self._bbt.add((self._robot_sent_ns(s, now) - self._cue_ns) / 1e9, s)
+        elif isinstance(trial, PostureTrial):
             for s in states:
                 t = (self._robot_sent_ns(s, now) - self._cue_ns) / 1e9
                 if t >= 0 and trial.feed(t, np.asarray(s.joint_rad, dtype=float)):
@@ -93,7 +99,9 @@ class TrialsService(Service[TrialsConfig]):
         if done or now - self._cue_ns > spec.timeout_s * 1e9:
             self.rows.append(trial.row())
             self._trial = None
-            self._rest_until_ns = now + round(cfg.rest_s * 1e9) if cfg.task == "motion" else None
+            self._rest_until_ns = now + round(cfg.rest_s * 1e9) if cfg.task in ("motion", "bbt") else None
+            if self._bbt is not None:  # one trial: the test is over
+                self._next = len(self.specs)
             if self._rest_until_ns is not None:
                 self._publish(TrialTarget(header=Header(stamp_ns=now), task=cfg.task, trial=-1, label="rest"))
         else:
@@ -156,12 +164,30 @@ class TrialsService(Service[TrialsConfig]):
             rows.append(self._trial.row() | {"unfinished": True})
         result = {"task": self.config.task, "metrics": summarise(self.config.task, rows), "rows": rows,
                   "config": {"warmup_s": self.config.warmup_s, "seed": self.config.seed}}  # fmt: skip
+        if self._bbt is not None:
+            result = self._bbt_result(cut_off=self._trial is not None)
         if self.config.out:
             path = Path(self.config.out)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(result, indent=2))
 
+    def _bbt_result(self, cut_off: bool) -> dict:
+        """The Box and Block Test's count and its per-carry rows (services/trials/bbt.py)."""
+        cfg = self.config
+        box = box_for_scale(cfg.bbt.scale)
+        t, positions, gestures = self._bbt.arrays()
+        scored = (
+            score(carries(t, positions, gestures, box.far_side), 0.0, cfg.bbt.duration_s) if len(t) else {}
+        )
+        rows = scored.pop("rows", [])
+        metrics = scored | {"duration_s": cfg.bbt.duration_s, "box_scale": cfg.bbt.scale,
+                            "cut_off": cut_off, "states": len(t)}  # fmt: skip
+        return {"task": "bbt", "metrics": metrics, "rows": rows,
+                "config": {"warmup_s": cfg.warmup_s, "seed": cfg.seed, "scale": cfg.bbt.scale}}  # fmt: skip
+
     def gauges(self) -> dict[str, float]:
+        if self._bbt is not None:
+            return {"states": float(self._bbt.count)}
         m = summarise(self.config.task, self.rows) if self.rows else {}
         return {"trials": float(len(self.rows)), "completed": float(m.get("completed", 0)),
                 "throughput_bps": float(m.get("throughput_bps") or 0.0)}  # fmt: skip

@@ -52,3 +52,32 @@ def test_only_blocks_landed_within_the_minute_count():
     rows = carries(t, paths, ["open"] * len(t), far_side)
     s = score(rows, start_s=2.0)
     assert s["blocks"] == 3 and s["grasp_s_mean"] is None  # no pinch seen: no grasp time
+
+
+def test_blocks_seen_on_robot_state_become_a_count_with_the_fitted_box():
+    """The trials service's path: robot/state messages → arrays → carries → the count."""
+    from common.messages import Header, RobotState
+    from common.world.blocks import box_for_scale
+    from services.trials.bbt import BlocksSeen
+
+    box = box_for_scale(3.0)
+    start = np.array([*box.start_centre, box.table_top_m + box.cube_half_m])
+    far = np.array([box.centre[0], box.centre[1] + 0.2, box.table_top_m + box.cube_half_m])
+    seen = BlocksSeen()
+    for k in range(400):  # 4 s at 100 Hz: rest, pinch, lifted and carried, landed on the far side
+        t = k / 100
+        if t < 1.0:
+            p, g = start, "open"
+        elif t < 2.0:
+            p, g = start + np.array([0, 0, 0.2 * (t - 1.0)]), "pinch"
+        else:
+            p, g = far, "open"
+        state = RobotState(header=Header(stamp_ns=k), joint_rad=[0.0] * 7, joint_vel_rad_s=[0.0] * 7,
+                           torque_nm=[0.0] * 7, finger_rad=[], fingertip_force_n={}, grasp_force_n=0.0,
+                           desired_force_n=0.0, gesture=g, object_pos_m={"cube": p.tolist()},
+                           arm_mode="tracking", hand_mode="tracking")  # fmt: skip
+        seen.add(t, state)
+    t, pos, gestures = seen.arrays()
+    result = score(carries(t, pos, gestures, box.far_side), 0.0, 60.0)
+    assert result["blocks"] == 1 and result["drops"] == 0
+    assert result["rows"][0]["grasp_s"] is not None and result["rows"][0]["transport_s"] > 0

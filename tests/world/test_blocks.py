@@ -59,7 +59,7 @@ def test_the_carry_clears_the_partition_and_releases_over_the_far_compartment():
         np.r_[steps["lower"].pinch_m[:2], box.table_top_m + box.cube_half_m]
     )
     assert [wp.gesture for wp in carry_waypoints(block, box, cfg)] == [
-        "open", "open", "pinch", "pinch", "pinch", "pinch", "open"
+        "open", "open", "open", "pinch", "pinch", "pinch", "pinch", "open"
     ]  # fmt: skip
 
 
