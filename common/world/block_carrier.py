@@ -40,8 +40,11 @@ class BbtOperatorConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True
 
     bbt_scale: float = 1.0  # the box (common/world/blocks.py `box_for_scale`): the robot's
     perception_noise_m: float = 0.003  # reading a block's position off the screen
-    tolerance_rad: float = 0.03  # a waypoint is reached when every seen joint is this close
-    grip_tolerance_rad: float = 0.012  # ... and this close for "down", where the pinch closes
+    tolerance_rad: float = 0.025  # a waypoint is reached when every seen joint is this close ("above")
+    air_tolerance_rad: float = 0.05  # ... in the air, away from the blocks (approach, lift, over, lower)
+    grip_tolerance_rad: float = (
+        0.007  # ... and this close for "down", where the pinch closes (0.012: 1.3 cm off live)
+    )
     waypoint_max_s: float = 3.0  # then it moves on anyway (a person does not wait for ever)
     grip_s: float = 0.9  # pinch → lift: the effort's ramp and the fingers' closing
     release_s: float = 0.5  # open → the next block
@@ -94,7 +97,9 @@ class BlockCarrier:
         steps, q = [], q_seen
         for p in postures:
             q = p.joint_rad if p.joint_rad is not None else q
-            tol = self.cfg.grip_tolerance_rad if p.name == "down" else self.cfg.tolerance_rad
+            tol = {"down": self.cfg.grip_tolerance_rad, "above": self.cfg.tolerance_rad}.get(
+                p.name, self.cfg.air_tolerance_rad
+            )
             holding = p.gesture == "pinch" and p.joint_rad is not None
             steps.append(Step(p, np.asarray(q, dtype=float), tol, self.cfg.carry_move_s if holding else None))
         self.block, self.steps, self.k = name, steps, 0

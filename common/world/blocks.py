@@ -141,8 +141,8 @@ FINGERTIP_DROP_M = (
 
 def carry_config(box: BoxAndBlocks) -> CarryConfig:
     """The carry for `box`: the standard's, or, in a scaled box, released at the carry height
-    (the wrist 30 cm behind the pinch would come down on the partition; the block falls ~19 cm
-    into a compartment over twice the standard's length)."""
+    (the wrist 30 cm behind the pinch would come down on the partition; the block falls ~18 cm
+    into a compartment three times the standard's length)."""
     cfg = CarryConfig()
     if box.scale == 1.0:
         return cfg
@@ -151,7 +151,8 @@ def carry_config(box: BoxAndBlocks) -> CarryConfig:
     grip_above = max(PINCH_CLEARANCE_M - box.cube_half_m, 0.0) + FINGERTIP_DROP_M
     # fingers ~10° down: the wrist 5.6 cm higher, so the forearm clears the near wall; the open
     # fingertips, 9 cm past the pinch, 1.6 cm lower, still over the table
-    return replace(cfg, release_z_m=cfg.carry_z_m, grip_above_m=grip_above, palm_pitch_rad=0.17)
+    # carried 2 cm higher: the pitched index, 9 cm ahead of the pinch, otherwise grazes the partition
+    return replace(cfg, carry_z_m=0.92, release_z_m=0.92, grip_above_m=grip_above, palm_pitch_rad=0.17)
 
 
 def carry_palm(pinch_palm: np.ndarray, cfg: CarryConfig) -> np.ndarray:

@@ -81,7 +81,11 @@ def test_the_standard_box_is_unchanged_by_the_scale_and_the_scaled_one_grows_aro
     assert fitted.outer_length_m == pytest.approx(2.5 * 0.537) and fitted.outer_width_m == pytest.approx(
         2.5 * 0.254
     )
-    assert fitted.wall_height_m == standard.wall_height_m and fitted.cube_half_m == standard.cube_half_m
+    assert fitted.wall_height_m == standard.wall_height_m
+    # larger blocks, as dense as the standard's: the pinch closes on their upper half over the table
+    assert fitted.cube_half_m > standard.cube_half_m
+    density = lambda b: b.cube_mass_kg / (2 * b.cube_half_m) ** 3  # noqa: E731
+    assert density(fitted) == pytest.approx(density(standard))
     # the far compartment is past the partition on +y there, and every block starts on the start side
     blocks = box_and_blocks_objects(fitted)
     assert all(fitted.start_side(b.centre) and not fitted.far_side(b.centre) for b in blocks)
