@@ -33,6 +33,11 @@ only show through the robot's physics. This one first plays its scenario's calib
   object, a decoder that reads low) costs at most the bound. An integral controller on the
   delayed view wound up during the force ramp and, in one live run, drove the grip to 40 N.
 
+In the Box and Block mode (`follow = "bbt"`) its goals are its own: `block_carrier.py` turns the
+blocks it sees into the waypoints of one carry after another, each reached as above (with its
+own goal kept within `bbt.max_offset_rad` of the waypoint: anti-windup against a robot held up
+by the box).
+
 What it does is planned ahead of the samples it synthesises (decisions act `motor_delay_s`
 later, more than the sEMG model's electromechanical lead plus one synthesis chunk), so it
 offers the scripted `Script`'s interface: `evaluate(t)` for any time up to that horizon.

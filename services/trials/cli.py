@@ -1,4 +1,4 @@
-"""The online tests' commands (`myolink eval fitts|tac|motion`, `myolink trials panel`) and their
+"""The online tests' commands (`myolink eval fitts|tac|motion|bbt`, `myolink trials panel`) and their
 part of the `up` summary.
 
 `eval TASK` runs the live system (`myolink up`: real processes, zenoh, MuJoCo) with the trials

@@ -3,8 +3,9 @@
 The loop: wait until the robot's arm has tracked for `warmup_s` → publish a trial's target on
 `protocol/target` → score what comes back (Fitts and TAC: the robot's joints on `robot/state`,
 timed by the robot's own send stamps, so a delay injected on the way back to the operator does
-not bias the times; Motion Test: the decoder's gestures on `hand/intent`) → the next trial when it
-is done or timed out, with a rest cue (trial −1) between. At the end the per-trial rows and the
+not bias the times; Motion Test: the decoder's gestures on `hand/intent`; Box and Blocks: the
+blocks' positions on `robot/state` over its one trial, counted at the end) → the next trial when
+it is done or timed out, with a rest cue (trial −1) between. At the end the per-trial rows and the
 metrics go to `out` (JSON); `myolink eval fitts|tac|motion` and the `up` summary read them.
 """
 
