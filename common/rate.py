@@ -24,17 +24,22 @@ class RateLoop:
     The work time of the last RECENT_TICKS steps is kept for its percentiles.
     """
 
-    def __init__(self, rate_hz: float) -> None:
+    def __init__(self, rate_hz: float, anchor_ns: int | None = None) -> None:
+        """`anchor_ns`: a time the deadlines must fall on (mod one period), e.g. when a source's
+        next block is due, so a tick never waits most of a period for data that is already there;
+        None: the deadlines fall where the loop starts."""
         if rate_hz <= 0:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         self.period_ns = round(1e9 / rate_hz)
-        self.start_ns = now_ns()
+        now = now_ns()
+        # the latest deadline of the anchor's grid not after now: the first tick is within a period
+        self.start_ns = now if anchor_ns is None else now - (now - anchor_ns) % self.period_ns
         self.tick = 0
         self.overruns = 0
         self.overruns_work = 0
         self.late_ns_max = 0
         self._jitter_sum_ns = 0
-        self._woke_ns = self.start_ns
+        self._woke_ns = now
         self._work_ns = np.zeros(RECENT_TICKS, np.int64)
         self._n_work = 0
 

@@ -61,6 +61,11 @@ class Service(Generic[C]):
         """Rate of step(); a service may derive it from its config (acquisition: rate / block)."""
         return self.config.rate_hz
 
+    def loop_anchor_ns(self) -> int | None:
+        """A time step()'s ticks must fall on (mod one period), asked after start(): a source puts
+        them where its blocks become due. None: ticks fall where the loop happens to start."""
+        return None
+
     def start(self) -> None:
         """Declare publishers, subscribers and ctl endpoints."""
 
@@ -88,7 +93,7 @@ class Runner:
         self.service = service
         self.stop_event = stop
         self.started_ns = now_ns()
-        self.loop = RateLoop(service.loop_rate_hz())
+        self.loop = RateLoop(service.loop_rate_hz(), service.loop_anchor_ns())
         bus = service.bus
         self._health = bus.publisher(streams.HEALTH.at(service.name))
         bus.answer("status", lambda _req: msgspec.to_builtins(self.health()))

@@ -35,3 +35,13 @@ def test_an_overrun_from_the_steps_own_work_is_told_apart_from_a_late_wake():
     loop._woke_ns = time.monotonic_ns()  # as if the OS handed the loop the CPU only now
     loop.sleep()
     assert loop.overruns == 2 and loop.overruns_work == 1
+
+
+def test_an_anchored_loop_puts_its_deadlines_on_the_anchor_grid_within_a_period():
+    now = time.monotonic_ns()
+    for anchor in (now + 3_700_000, now - 12_345_678):  # ahead of the start, and behind it
+        loop = RateLoop(200.0, anchor_ns=anchor)  # 5 ms
+        assert (loop.next_deadline_ns - anchor) % loop.period_ns == 0
+        assert 0 < loop.next_deadline_ns - time.monotonic_ns() <= loop.period_ns
+        loop.sleep()
+        assert loop.overruns == 0

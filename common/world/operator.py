@@ -53,8 +53,13 @@ class ImuFrame:
 
 
 class SyntheticOperator:
-    def __init__(self, cfg: SyntheticConfig, scenario: Scenario | None = None) -> None:
-        """`scenario` overrides cfg.scenario (a protocol built in code, e.g. a training session)."""
+    def __init__(
+        self, cfg: SyntheticConfig, scenario: Scenario | None = None, imu_phase_s: float = 0.0
+    ) -> None:
+        """`scenario` overrides cfg.scenario (a protocol built in code, e.g. a training session).
+        `imu_phase_s`: when the IMUs take their first sample (frame k at k / rate + phase): a rig
+        whose IMU hub is triggered by the amplifier (acquisition's live source) sets it so each
+        IMU sample is taken with the last sEMG sample of a block and leaves with it."""
         self.cfg = cfg
         rng = np.random.default_rng(cfg.seed)
         scenario = scenario or load_scenario(cfg.scenario)
@@ -62,6 +67,9 @@ class SyntheticOperator:
         self.script: Script | ClosedLoopScript = Script(scenario, loop=cfg.loop)
         self.emg_rate_hz = cfg.emg.rate_hz
         self.imu_rate_hz = cfg.imu.rate_hz
+        if not 0.0 <= imu_phase_s < 1.0 / self.imu_rate_hz:
+            raise ValueError(f"imu_phase_s must be in [0, one IMU period), got {imu_phase_s}")
+        self.imu_phase_s = imu_phase_s
         self.n_channels = cfg.emg.n_channels
         self.emg = EmgGenerator(cfg.emg, np.random.default_rng(rng.integers(1 << 32)))
         self.imus = ImuArray(cfg.imu, np.random.default_rng(rng.integers(1 << 32)))
@@ -102,10 +110,8 @@ class SyntheticOperator:
         holding = (force_now > 1.0) & (slope < HOLD_SLOPE_N_S)
         samples, activation = self.emg.generate(i0, gestures, lead_force, holding)
         self.emg_index += n
-        t_end = self.emg_index / fs
         first = self.imu_index
-        while self.imu_index / self.imu_rate_hz < t_end:
-            self.imu_index += 1
+        self._imu_index_to(self.emg_index)
         frames = self._imu_frames(np.arange(first, self.imu_index), activation, i0)
         return samples, frames
 
@@ -113,7 +119,16 @@ class SyntheticOperator:
         """Jump n sEMG samples ahead without synthesising them (and the IMU frames within them):
         what a live amplifier's bounded buffer loses when its reader falls behind."""
         self.emg_index += n
-        while self.imu_index / self.imu_rate_hz < self.emg_index / self.emg_rate_hz:
+        self._imu_index_to(self.emg_index)
+
+    def imu_time_s(self, k: int | np.ndarray) -> float | np.ndarray:
+        """When IMU frame k is sampled, on the operator's clock (0 = its first sEMG sample)."""
+        return k / self.imu_rate_hz + self.imu_phase_s
+
+    def _imu_index_to(self, emg_index: int) -> None:
+        """Move past every IMU frame sampled before sEMG sample `emg_index`."""
+        t_end = emg_index / self.emg_rate_hz
+        while self.imu_time_s(self.imu_index) < t_end:
             self.imu_index += 1
 
     def torso_many(self, t_s: np.ndarray) -> np.ndarray:
@@ -129,7 +144,7 @@ class SyntheticOperator:
         3×3 arrays cost ~30 % of acquisition's CPU)."""
         if not len(ks):
             return []
-        t_s = ks / self.imu_rate_hz
+        t_s = self.imu_time_s(ks)
         states = self.script.evaluate(t_s)
         sigma = np.deg2rad(self.cfg.tremor_deg)
         kicks = self._tremor_rng.standard_normal((len(ks), N_JOINTS))

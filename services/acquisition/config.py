@@ -25,6 +25,10 @@ class AcquisitionConfig(ServiceConfig):
     block_size: int = 5
     emg_rate_hz: float = 1000.0  # synthetic rate; for a dataset, resample to this (0 = the file's rate)
     imu_rate_hz: float = 100.0
+    # synthetic source: the IMUs sample with each block's last sEMG sample (a shared trigger), so
+    # an IMU sample leaves at once instead of with the block after it (false: IMU frame k at
+    # k / imu_rate_hz, up to a block later than its sample)
+    imu_on_block_end: bool = True
     synthetic: SyntheticConfig = msgspec.field(default_factory=SyntheticConfig)
     dataset: str = ""  # folder of interchange .npz recordings, or one file
     mcap: str = ""  # a myolink recording: its sensors/** and truth/** are republished

@@ -25,6 +25,15 @@ class AcquisitionService(Service[AcquisitionConfig]):
         fs = getattr(getattr(self, "source", None), "fs", 0.0) or c.emg_rate_hz
         return c.rate_hz or max(fs, 200.0) / c.block_size
 
+    def loop_anchor_ns(self) -> int | None:
+        """Wake when a block's last sample is due, where the source says when (the synthetic
+        operator) and a tick is one block: a loop started at an arbitrary phase held each block
+        back by up to a period (1.2 ms p50 sEMG and 5.3 ms IMU lag, 2026-12-22)."""
+        due = getattr(self.source, "first_block_due_ns", None)
+        if due is None or abs(self.loop_rate_hz() * self.config.block_size - self.source.fs) > 1e-6:
+            return None
+        return due
+
     def start(self) -> None:
         self.source = make_source(self.config)
         self._pubs: dict[str, Publisher] = {}

@@ -53,13 +53,16 @@ class SyntheticSource:
         syn.emg.rate_hz = cfg.emg_rate_hz
         syn.imu.rate_hz = cfg.imu_rate_hz
         self.cfg = cfg
-        self.op = SyntheticOperator(syn)
+        bs = cfg.block_size
+        # the IMU hub samples with each block's last sEMG sample (one trigger, as rigs that
+        # synchronise their devices do): both leave at the same wake-up, none waits for the next
+        imu_phase_s = (bs - 1) / cfg.emg_rate_hz % (1.0 / cfg.imu_rate_hz) if cfg.imu_on_block_end else 0.0
+        self.op = SyntheticOperator(syn, imu_phase_s=imu_phase_s)
         self.fs = cfg.emg_rate_hz
         self.emitted = 0
         self.skipped = 0
         self.finished = False
         self._cued: set[float] = set()
-        bs = cfg.block_size
         self._chunk = bs * max(1, round(GENERATE_AHEAD_S * self.fs / bs))
         self._samples = np.zeros((0, self.op.n_channels), np.float32)
         self._frames: collections.deque = collections.deque()
@@ -68,6 +71,11 @@ class SyntheticSource:
 
     def start(self, t0_ns: int) -> None:
         self.t0_ns = t0_ns
+
+    @property
+    def first_block_due_ns(self) -> int:
+        """When the first block's last sample is taken (the next ones follow one block apart)."""
+        return stamp_of(self.t0_ns, self.cfg.block_size - 1, self.fs)
 
     @property
     def watches(self) -> bool:
@@ -99,7 +107,7 @@ class SyntheticSource:
             return
         if fr.t_s >= fr.onset_s + phase.duration_s - 0.1:
             self._cued.add(fr.onset_s)
-            stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
+            stamp = self._frame_stamp(fr)
             if phase.calibration is not None:
                 cue = CalibrationCue(
                     header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name
@@ -122,11 +130,17 @@ class SyntheticSource:
             self._frames.extend(frames)
         block, self._samples = self._samples[:n], self._samples[n:]
         end = self.emitted + n
-        per_frame = self.fs / self.op.imu_rate_hz
         frames = []
-        while self._frames and self._frames[0].index * per_frame < end:
+        while self._frames and self._sample_of(self._frames[0]) < end:
             frames.append(self._frames.popleft())
         return block, frames
+
+    def _sample_of(self, frame) -> int:
+        """The sEMG sample an IMU frame was taken with."""
+        return round(frame.t_s * self.fs)
+
+    def _frame_stamp(self, frame) -> int:
+        return self.t0_ns + round(frame.t_s * 1e9)
 
     def _skip_backlog(self, available: int) -> None:
         behind = available - self.emitted
@@ -142,8 +156,7 @@ class SyntheticSource:
             self._samples = self._samples[skip:]
         self.emitted += skip
         self.skipped += skip
-        per_frame = self.fs / self.op.imu_rate_hz
-        while self._frames and self._frames[0].index * per_frame < self.emitted:
+        while self._frames and self._sample_of(self._frames[0]) < self.emitted:
             self._frames.popleft()
 
     def due(self, now_ns: int) -> Iterator[Out]:
@@ -175,12 +188,13 @@ class SyntheticSource:
         the posture's samples are still the newest the arm tracker has (a starved moment at the
         end of a calibration posture once cost a whole run its calibration)."""
         per_frame = self.fs / self.op.imu_rate_hz
-        for k in range(math.ceil(start / per_frame), math.ceil(end / per_frame)):
-            t = k / self.op.imu_rate_hz
+        first = round(self.op.imu_phase_s * self.fs)  # the sample frame 0 was taken with
+        for k in range(math.ceil((start - first) / per_frame), math.ceil((end - first) / per_frame)):
+            t = self.op.imu_time_s(k)
             yield from self._cue(SimpleNamespace(t_s=t, onset_s=self.op.script.onset_s(t), index=k))
 
     def _imu(self, fr) -> Iterator[Out]:
-        stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
+        stamp = self._frame_stamp(fr)
         for seg, stream, quat in zip(SEGMENTS, self._imu_streams, fr.quat_wxyz, strict=True):
             _, gyro, acc = fr.sensors[seg]
             yield (

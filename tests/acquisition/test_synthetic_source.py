@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
+
 from common import streams
 from common.messages import EmgBlock, ImuSample
+from common.rate import RateLoop
+from common.testing import FakeBus
 from services.acquisition.config import AcquisitionConfig
+from services.acquisition.service import AcquisitionService
 from services.acquisition.sources import SyntheticSource
 
 T0 = 1_000_000_000
@@ -21,20 +26,26 @@ def collect(src: SyntheticSource, now_ns: int) -> tuple[list[EmgBlock], list[Imu
     return blocks, imus
 
 
-def test_blocks_leave_when_due_contiguous_with_the_imu_frames_they_cover():
-    src = SyntheticSource(AcquisitionConfig())
+@pytest.mark.parametrize("on_block_end", [True, False])
+def test_blocks_leave_when_due_contiguous_with_the_imu_frames_they_cover(on_block_end):
+    src = SyntheticSource(AcquisitionConfig(imu_on_block_end=on_block_end))
     src.start(T0)
+    assert src.first_block_due_ns == T0 + 4 * MS
     blocks, imus = [], []
     for ms in range(0, 1000, 5):  # a loop at 200 Hz, one second
         b, i = collect(src, T0 + ms * MS)
         blocks += b
         imus += i
         assert all(blk.header.stamp_ns <= T0 + ms * MS for blk in b)  # never ahead of its time
+        assert all(s.header.stamp_ns <= T0 + ms * MS for s in i)
+        if on_block_end:  # an IMU sample is taken with a block's last sEMG sample, and leaves with it
+            assert {s.header.stamp_ns for s in i} <= {blk.header.stamp_ns for blk in b}
     assert [b.first_index for b in blocks] == list(range(0, 1000, 5))[: len(blocks)]
     assert len(blocks) == 199  # sample 999 is due at 999 ms: the last block leaves at 1000 ms
     # each IMU frame (100 Hz) leaves with the block that covers its time
     assert len(imus) == 100
-    assert [s.header.stamp_ns for s in imus] == [T0 + 10 * k * MS for k in range(100)]
+    first = 4 if on_block_end else 0
+    assert [s.header.stamp_ns for s in imus] == [T0 + (10 * k + first) * MS for k in range(100)]
     assert src.skipped == 0
 
 
@@ -81,3 +92,17 @@ def test_a_calibration_cue_inside_a_skipped_stretch_is_still_sent():
     assert src.skipped > 0
     assert [c.posture for c in cues] == [0, 1]  # posture 1's cue is due at 6.9 s
     assert 2.9e9 <= cues[0].header.stamp_ns - T0 < 3.0e9  # stamped when it was due
+
+
+def test_the_service_wakes_when_a_block_is_due_so_it_leaves_without_waiting():
+    svc = AcquisitionService(AcquisitionConfig(wait_for_subscriber_s=0), FakeBus(service="acquisition"))
+    svc.start()
+    loop = RateLoop(svc.loop_rate_hz(), svc.loop_anchor_ns())
+    # every deadline is a block's last-sample time: t0 + 4 ms + k * 5 ms
+    assert (loop.next_deadline_ns - svc.t0_ns) % loop.period_ns == 4 * MS
+    # a dataset or a loop rate of its own keeps its free phase
+    other = AcquisitionService(
+        AcquisitionConfig(wait_for_subscriber_s=0, rate_hz=100.0), FakeBus(service="acquisition")
+    )
+    other.start()
+    assert other.loop_anchor_ns() is None
