@@ -362,7 +362,9 @@ def cmd_bench_router(args: argparse.Namespace) -> int:
 def cmd_bench_loop(args: argparse.Namespace) -> int:
     from common.bench.loop import run_loop_bench
 
-    result = run_loop_bench(args.rate, args.work_us, args.seconds, args.realtime_priority)
+    result = run_loop_bench(
+        args.rate, args.work_us, args.seconds, args.realtime_priority, args.slice_us, args.timer_slack_us
+    )
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -592,6 +594,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--realtime-priority", type=int, default=0, help="> 0: SCHED_FIFO (root)")
+    p.add_argument("--slice-us", type=float, default=0.0,
+                   help="> 0: ask the fair scheduler for this slice (a service's slice_us)")  # fmt: skip
+    p.add_argument("--timer-slack-us", type=float, default=0.0, help="> 0: the loop's timer slack")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_loop)
 

@@ -23,6 +23,7 @@ from common.config import section
 from common.faults import FaultSpec
 from common.messages import Health, LogRecord
 from common.rate import RateLoop
+from common.sched import set_cpus, set_nice, set_realtime, set_slice, set_timer_slack
 
 HEALTH_PERIOD_NS = 500_000_000
 
@@ -42,6 +43,11 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     # sooner when the machine is busy; on full cores it then takes their time from the others
     # (the robot at -10: sEMG -> finger p99 0.5 s, docs/results.md)
     nice: int = 0
+    # the loop thread's wake-up hints, no priority (common/sched.py): > 0 asks the fair scheduler
+    # for this slice, so a woken loop preempts a running task sooner at the same CPU share
+    # (Linux 6.12+); and the timer slack its sleeps may end late by (the kernel's default: 50)
+    slice_us: float = 0.0
+    timer_slack_us: float = 0.0
 
 
 C = TypeVar("C", bound=ServiceConfig)
@@ -142,6 +148,10 @@ class Runner:
             set_nice(svc.config.nice, svc.log)
         if svc.config.realtime_priority > 0:
             set_realtime(svc.config.realtime_priority, svc.log)
+        elif svc.config.slice_us > 0:
+            set_slice(svc.config.slice_us, svc.log)
+        if svc.config.timer_slack_us > 0:
+            set_timer_slack(svc.config.timer_slack_us, svc.log)
         done = threading.Event()
         reporter = threading.Thread(target=self._report_health, args=(done,), name="health", daemon=True)
         reporter.start()
@@ -190,45 +200,6 @@ class BusLogHandler(logging.Handler):
             pass
         finally:
             self._inside.busy = False
-
-
-def set_realtime(priority: int, log: logging.Logger) -> bool:
-    """SCHED_FIFO for the calling thread (the loop), so a loaded machine wakes it on time."""
-    import os
-
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError, AttributeError) as e:
-        log.warning("realtime priority %d refused (%s): running at normal priority", priority, e)
-        return False
-    log.info("loop runs under SCHED_FIFO priority %d", priority)
-    return True
-
-
-def set_cpus(cpus: list[int], log: logging.Logger) -> bool:
-    """Pin the whole process (its zenoh threads too) to these CPUs."""
-    import os
-
-    try:
-        os.sched_setaffinity(0, cpus)
-    except (OSError, ValueError) as e:
-        log.warning("CPUs %s refused (%s): running on any", cpus, e)
-        return False
-    log.info("running on CPUs %s", cpus)
-    return True
-
-
-def set_nice(nice: int, log: logging.Logger) -> bool:
-    """The whole process's nice value (its zenoh threads too)."""
-    import os
-
-    try:
-        os.setpriority(os.PRIO_PROCESS, 0, nice)
-    except OSError as e:
-        log.warning("nice %d refused (%s): running at %d", nice, e, os.getpriority(os.PRIO_PROCESS, 0))
-        return False
-    log.info("running at nice %d", nice)
-    return True
 
 
 def install_stop_signals(stop: threading.Event) -> None:

@@ -426,7 +426,9 @@ def run_up(
     if up.floor_s > 0:  # while nothing of ours runs yet
         from common.bench.loop import run_loop_bench
 
-        floor = run_loop_bench(1000.0, up.floor_work_us, up.floor_s)
+        robot = tree.get("robot", {})  # the floor of a loop scheduled as the robot's is
+        floor = run_loop_bench(1000.0, up.floor_work_us, up.floor_s, 0, float(robot.get("slice_us", 0)),
+                               float(robot.get("timer_slack_us", 0)))  # fmt: skip
     with Supervisor(tree, config_path, overrides, events_path=events_path) as sup:
         bar = tqdm(
             total=duration_s or None,

@@ -9,11 +9,13 @@ see on this machine, at the chosen priority.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 
 import numpy as np
 
 from common.rate import RateLoop
+from common.sched import set_realtime, set_slice, set_timer_slack
 from common.stats import summary
 
 
@@ -24,12 +26,38 @@ def _spin(us: float) -> None:
 
 
 def run_loop_bench(rate_hz: float = 1000.0, work_us: float = 100.0, seconds: float = 10.0,
-                   realtime_priority: int = 0) -> dict:  # fmt: skip
-    if realtime_priority > 0:
-        from common.service import set_realtime
+                   realtime_priority: int = 0, slice_us: float = 0.0,
+                   timer_slack_us: float = 0.0) -> dict:  # fmt: skip
+    """On a thread of its own, with the scheduling a service loop would ask for (the robot's
+    `realtime_priority`, `slice_us`, `timer_slack_us`), so the floor is that of such a loop and
+    the caller's own thread keeps its settings."""
+    result: dict = {}
+    errors: list[BaseException] = []
 
-        if not set_realtime(realtime_priority, logging.getLogger("myolink.bench")):
+    def run() -> None:
+        try:
+            result.update(_bench(rate_hz, work_us, seconds, realtime_priority, slice_us, timer_slack_us))
+        except BaseException as e:  # SystemExit included: raised again on the caller's thread
+            errors.append(e)
+
+    t = threading.Thread(target=run, name="bench-loop")
+    t.start()
+    t.join()
+    if errors:
+        raise errors[0]
+    return result
+
+
+def _bench(rate_hz: float, work_us: float, seconds: float, realtime_priority: int, slice_us: float,
+           timer_slack_us: float) -> dict:  # fmt: skip
+    log = logging.getLogger("myolink.bench")
+    if realtime_priority > 0:
+        if not set_realtime(realtime_priority, log):
             raise SystemExit("realtime priority refused (needs root or CAP_SYS_NICE)")
+    elif slice_us > 0:
+        set_slice(slice_us, log)
+    if timer_slack_us > 0:
+        set_timer_slack(timer_slack_us, log)
     loop = RateLoop(rate_hz)
     late_us = []
     end_ns = loop.start_ns + int(seconds * 1e9)
@@ -45,6 +73,8 @@ def run_loop_bench(rate_hz: float = 1000.0, work_us: float = 100.0, seconds: flo
         "work_us": work_us,
         "seconds": seconds,
         "realtime_priority": realtime_priority,
+        "slice_us": slice_us,
+        "timer_slack_us": timer_slack_us,
         "ticks": ticks,
         "overruns": loop.overruns,
         "overrun_rate": round(loop.overruns / max(ticks, 1), 4),
