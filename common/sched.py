@@ -1,5 +1,5 @@
-"""How the OS schedules a service: its CPUs, nice value, realtime priority, and the loop thread's
-wake-up latency hints (a short EEVDF slice, a fine timer slack).
+"""How the OS schedules a service: its CPUs, nice value, realtime priority, and wake-up latency
+hints (a short EEVDF slice for its threads, a fine timer slack for its loop).
 
 Each call reports what it did or why it was refused and returns whether it took effect: a
 setting this kernel or user cannot have never stops a service, it runs as usual and says so.
@@ -79,13 +79,15 @@ def set_nice(nice: int, log: logging.Logger) -> bool:
     return True
 
 
-def set_slice(slice_us: float, log: logging.Logger) -> bool:
-    """Ask the fair scheduler (EEVDF, Linux 6.12+) for a short slice for the calling thread.
+def set_slice(slice_us: float, log: logging.Logger, calling_thread_only: bool = False) -> bool:
+    """Ask the fair scheduler (EEVDF, Linux 6.12+) for a short slice for every thread of the
+    process: the loop, and zenoh's threads, where messages are received and handled.
 
-    Not a priority: the thread keeps its nice value and its share of the CPU. A shorter slice
-    gives it an earlier virtual deadline, so when it wakes on a busy core it preempts the task
-    running there instead of waiting out that task's slice (the kernel's default: 0.7-3 ms,
-    longer than a 1 kHz period). A kernel without it runs the thread as before."""
+    Not a priority: the threads keep their nice value and their share of the CPU. A shorter slice
+    gives a thread an earlier virtual deadline, so when it wakes on a busy core it preempts the
+    task running there instead of waiting out that task's slice (the kernel's default: 0.7-3 ms,
+    longer than a 1 kHz period). A kernel without it runs the threads as before.
+    `calling_thread_only`: a bench's loop, leaving its process's other threads as they were."""
     nr = SCHED_SETATTR_NR.get(platform.machine())
     us = min(max(slice_us, SLICE_MIN_US), SLICE_MAX_US)
     if nr is None or os.sched_getscheduler(0) != os.SCHED_OTHER:
@@ -94,11 +96,15 @@ def set_slice(slice_us: float, log: logging.Logger) -> bool:
     attr = _SchedAttr(size=ctypes.sizeof(_SchedAttr), sched_policy=os.SCHED_OTHER,
                       sched_nice=os.getpriority(os.PRIO_PROCESS, 0), sched_runtime=round(us * 1e3))  # fmt: skip
     libc = ctypes.CDLL(None, use_errno=True)
-    if libc.syscall(nr, 0, ctypes.byref(attr), 0) != 0:
-        err = ctypes.get_errno()
-        log.warning("scheduler slice %.0f µs refused (%s): the kernel's default slice", us, os.strerror(err))
-        return False
-    log.info("loop thread asks for a %.0f µs scheduler slice", us)
+    for tid in [0] if calling_thread_only else _threads():
+        if libc.syscall(nr, tid, ctypes.byref(attr), 0) != 0:
+            err = ctypes.get_errno()
+            log.warning(
+                "scheduler slice %.0f µs refused (%s): the kernel's default slice", us, os.strerror(err)
+            )
+            return False
+    who = "the thread asks" if calling_thread_only else "the process's threads ask"
+    log.info("%s for a %.0f µs scheduler slice", who, us)
     return True
 
 

@@ -43,9 +43,10 @@ class ServiceConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     # sooner when the machine is busy; on full cores it then takes their time from the others
     # (the robot at -10: sEMG -> finger p99 0.5 s, docs/results.md)
     nice: int = 0
-    # the loop thread's wake-up hints, no priority (common/sched.py): > 0 asks the fair scheduler
-    # for this slice, so a woken loop preempts a running task sooner at the same CPU share
-    # (Linux 6.12+); and the timer slack its sleeps may end late by (the kernel's default: 50)
+    # wake-up hints, no priority (common/sched.py): > 0 asks the fair scheduler for this slice for
+    # every thread (the loop, zenoh's receivers), so a woken one preempts a running task sooner,
+    # at the same CPU share (Linux 6.12+); and the timer slack the loop's sleeps may end late by
+    # (the kernel's default: 50)
     slice_us: float = 0.0
     timer_slack_us: float = 0.0
 

@@ -73,7 +73,7 @@ logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
 log = logging.getLogger("probe")
 go, earlier = threading.Event(), []
 t = threading.Thread(target=lambda: (go.wait(), earlier.append(thread_slice_ns())))
-t.start()  # like zenoh's threads: running before the loop thread asks
+t.start()  # like zenoh's threads: running before the service asks
 before = thread_slice_ns()
 ok = set_slice(float(sys.argv[1]), log)
 slack = set_timer_slack(1.0, log)
@@ -83,7 +83,7 @@ print("ok" if ok else "refused", before, thread_slice_ns(), earlier[0], slack)
 """
 
 
-def test_the_loop_thread_gets_its_scheduler_slice_and_threads_already_running_do_not():
+def test_every_thread_gets_the_scheduler_slice_those_already_running_too():
     out = subprocess.run(
         [sys.executable, "-c", SLICE_PROBE, "30"], capture_output=True, text=True, check=True
     ).stdout
@@ -91,6 +91,6 @@ def test_the_loop_thread_gets_its_scheduler_slice_and_threads_already_running_do
     if verdict == "refused":  # an older kernel or a sandbox: said aloud, the thread runs as before
         assert "scheduler slice 100 µs" in out and after == before
         return
-    assert "loop thread asks for a 100 µs scheduler slice" in out  # 30 µs is below the kernel's floor
-    assert int(after) == 100_000 and earlier == before != after
+    assert "threads ask for a 100 µs scheduler slice" in out  # 30 µs is below the kernel's floor
+    assert int(after) == 100_000 and earlier == after != before
     assert slack == "True"

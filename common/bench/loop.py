@@ -55,7 +55,7 @@ def _bench(rate_hz: float, work_us: float, seconds: float, realtime_priority: in
         if not set_realtime(realtime_priority, log):
             raise SystemExit("realtime priority refused (needs root or CAP_SYS_NICE)")
     elif slice_us > 0:
-        set_slice(slice_us, log)
+        set_slice(slice_us, log, calling_thread_only=True)
     if timer_slack_us > 0:
         set_timer_slack(timer_slack_us, log)
     loop = RateLoop(rate_hz)
