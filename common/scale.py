@@ -100,7 +100,7 @@ def make_row(rigs: int, windows: list[dict[str, Any]], cpu_pct: dict[str, float]
     carried = [st for n, st in by_stream.items() if n in COMMANDS]
     received = sum(st["received"] for st in carried)
     lost = sum(st["lost"] for st in carried)
-    imu = [st for n, st in by_stream.items() if streams.IMU.matches(n)]
+    imu = [st for n, st in by_stream.items() if streams.IMU.matches(n) or streams.IMU_FRAME.matches(n)]
     ticks = max(imu, key=lambda st: st["lost"], default={"received": 0, "lost": 0})
     return {
         "rigs": rigs,

@@ -24,7 +24,7 @@ from common.messages.intent import HandIntent, JointTarget
 from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue, TrialTarget
 from common.messages.robot import RobotScene, RobotState
-from common.messages.sensors import EmgBlock, ImuSample
+from common.messages.sensors import EmgBlock, ImuFrame, ImuSample
 from common.messages.system import ClockOffsets, Health, LogRecord, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
@@ -71,7 +71,10 @@ class Stream(Generic[M]):
 EMG = Stream("sensors/emg", EmgBlock, "acquisition", ("hand_tracker",), express=True,
              doc="sEMG blocks (channels × samples), the start of the hand path")  # fmt: skip
 IMU = Stream("sensors/imu/*", ImuSample, "acquisition", ("arm_tracker",),
-             doc="one IMU per arm segment: orientation, gyro, accel")  # fmt: skip
+             doc="one IMU per arm segment: orientation, gyro, accel (IMUs that are separate devices)")  # fmt: skip
+# not under sensors/imu/: that family's wildcard subscribers would take a frame for a segment
+IMU_FRAME = Stream("sensors/imus", ImuFrame, "acquisition", ("arm_tracker",),
+                   doc="every segment's IMU sampled at one instant, one message (acquisition.imu_frames)")  # fmt: skip
 TRUTH_ARM = Stream("truth/arm", ArmTruth, "acquisition",
                    doc="the synthetic operator's true joint angles (scoring only)")  # fmt: skip
 TRUTH_HAND = Stream("truth/hand", HandTruth, "acquisition",
@@ -97,7 +100,7 @@ HEALTH = Stream("health/*", Health, EACH_SERVICE, ("supervisor",), doc="each ser
 LOG = Stream("log/*", LogRecord, EACH_SERVICE, doc="each service's log lines, INFO and above")
 PROBE = Stream("test/*", Probe, "loadgen", doc="synthetic load and transport probes")
 
-TABLE: tuple[Stream, ...] = (EMG, IMU, TRUTH_ARM, TRUTH_HAND, CUE, TARGET, JOINT_TARGET, HAND_INTENT,
+TABLE: tuple[Stream, ...] = (EMG, IMU, IMU_FRAME, TRUTH_ARM, TRUTH_HAND, CUE, TARGET, JOINT_TARGET, HAND_INTENT,
                              ROBOT_STATE, ROBOT_SCENE, PROSTHESIS_STATE, CLOCK_OFFSETS, HEALTH, LOG, PROBE)  # fmt: skip
 
 

@@ -12,6 +12,8 @@ from common.messages import (
     EmgBlock,
     Header,
     Hop,
+    ImuFrame,
+    ImuReading,
     ImuSample,
     NDArray,
     Origin,
@@ -51,6 +53,33 @@ def test_non_unit_quaternion_is_rejected():
     with pytest.raises(BadMessage, match="unit"):
         ImuSample(segment="hand", quat_wxyz=[1.0, 1.0, 0.0, 0.0]).check()
     ImuSample(segment="hand", quat_wxyz=[1.0, 0.0, 0.0, 0.0]).check()
+
+
+UNIT = [1.0, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        (ImuReading(segment="hand", quat_wxyz=[float("nan"), 0.0, 0.0, 1.0]), "non-finite"),
+        (ImuReading(segment="hand", quat_wxyz=[1.0, 1.0, 0.0, 0.0]), "unit"),
+        (ImuReading(segment="hand", quat_wxyz=[1.0, 0.0, 0.0]), "4 values"),
+        (ImuReading(segment="hand", quat_wxyz=UNIT, gyro_rad_s=[0.0, float("inf"), 0.0]), "gyro_rad_s"),
+        (ImuReading(segment="hand", quat_wxyz=UNIT, acc_m_s2=[0.0, 9.8]), "acc_m_s2"),
+        (ImuReading(segment="foot", quat_wxyz=UNIT), "unknown segment"),
+        (ImuReading(segment="torso", quat_wxyz=UNIT), "twice"),
+    ],
+)
+def test_an_imu_frame_is_refused_for_any_bad_part(bad, match):
+    good = [
+        ImuReading(segment=s, quat_wxyz=UNIT, gyro_rad_s=[0.0] * 3) for s in ("torso", "upper_arm", "forearm")
+    ]
+    ImuFrame(readings=good).check()
+    frame = any_decoder.decode(unframe(encode(ImuFrame(header=Header(stamp_ns=5), readings=[*good, bad]))))
+    with pytest.raises(BadMessage, match=match):
+        frame.check()
+    with pytest.raises(BadMessage, match="at least one"):
+        ImuFrame(readings=[]).check()
 
 
 def test_derived_header_keeps_newest_origin_per_stream_and_continues_the_trace():

@@ -18,7 +18,7 @@ from common.messages.prosthesis import ProsthesisState
 from common.messages.protocol import CalibrationCue, TrialTarget
 from common.messages.robot import RobotState
 from common.messages.schema import json_schema
-from common.messages.sensors import SEGMENTS, EmgBlock, ImuSample
+from common.messages.sensors import SEGMENTS, EmgBlock, ImuFrame, ImuReading, ImuSample
 from common.messages.system import ClockOffsets, Health, LogRecord, Probe
 from common.messages.truth import ArmTruth, HandTruth
 
@@ -69,6 +69,8 @@ __all__ = [
     "Header",
     "Health",
     "Hop",
+    "ImuFrame",
+    "ImuReading",
     "ImuSample",
     "JointTarget",
     "LogRecord",

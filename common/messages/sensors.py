@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import numpy as np
 
 from common.messages.base import BadMessage, Message, require_finite, require_len
@@ -51,15 +52,65 @@ class ImuSample(Message):
     acc_m_s2: list[float] | None = None
 
     def check(self) -> None:
-        if self.segment not in SEGMENTS:
-            raise BadMessage(f"unknown segment {self.segment!r}, expected one of {SEGMENTS}")
-        require_len("quat_wxyz", self.quat_wxyz, 4)
-        require_finite("quat_wxyz", self.quat_wxyz)
-        norm = math.sqrt(sum(q * q for q in self.quat_wxyz))
-        if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
-            raise BadMessage(f"quat_wxyz is not a unit quaternion (norm {norm:.4f})")
-        for name in ("gyro_rad_s", "acc_m_s2"):
-            v = getattr(self, name)
-            if v is not None:
-                require_len(name, v, 3)
-                require_finite(name, v)
+        check_imu_reading(self)
+
+
+class ImuReading(msgspec.Struct, kw_only=True, omit_defaults=True):
+    """One segment's part of an ImuFrame: an ImuSample without a header of its own."""
+
+    segment: str
+    quat_wxyz: list[float]
+    gyro_rad_s: list[float] | None = None
+    acc_m_s2: list[float] | None = None
+
+
+class ImuFrame(Message):
+    """Every segment's IMU sampled at one instant (`header.stamp_ns`), in one message.
+
+    An IMU hub that samples all segments together (the synthetic one does, with each sEMG block's
+    last sample) sends one message per instant instead of one per segment: every message costs
+    its publisher and each receiver tens of µs whatever its size, and four in a row hold the last
+    segment back behind the other three. `samples()` gives the per-segment messages, stamped with
+    the frame's header, for readers written for `sensors/imu/<segment>`."""
+
+    readings: list[ImuReading]
+
+    def check(self) -> None:
+        if not self.readings:
+            raise BadMessage("an ImuFrame needs at least one reading")
+        seen = set()
+        for r in self.readings:
+            check_imu_reading(r)
+            if r.segment in seen:
+                raise BadMessage(f"segment {r.segment!r} appears twice in one frame")
+            seen.add(r.segment)
+
+    def samples(self) -> list[ImuSample]:
+        """One ImuSample per segment, sharing the frame's header (to read, not to publish: the bus
+        numbers and traces a message in its header)."""
+        return [
+            ImuSample(
+                header=self.header,
+                segment=r.segment,
+                quat_wxyz=r.quat_wxyz,
+                gyro_rad_s=r.gyro_rad_s,
+                acc_m_s2=r.acc_m_s2,
+            )
+            for r in self.readings
+        ]
+
+
+def check_imu_reading(r: ImuSample | ImuReading) -> None:
+    """What the bus rejects in one segment's IMU data, either form (BadMessage)."""
+    if r.segment not in SEGMENTS:
+        raise BadMessage(f"unknown segment {r.segment!r}, expected one of {SEGMENTS}")
+    require_len("quat_wxyz", r.quat_wxyz, 4)
+    require_finite("quat_wxyz", r.quat_wxyz)
+    norm = math.sqrt(sum(q * q for q in r.quat_wxyz))
+    if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
+        raise BadMessage(f"quat_wxyz is not a unit quaternion (norm {norm:.4f})")
+    for name in ("gyro_rad_s", "acc_m_s2"):
+        v = getattr(r, name)
+        if v is not None:
+            require_len(name, v, 3)
+            require_finite(name, v)

@@ -29,6 +29,12 @@ class AcquisitionConfig(ServiceConfig):
     # an IMU sample leaves at once instead of with the block after it (false: IMU frame k at
     # k / imu_rate_hz, up to a block later than its sample)
     imu_on_block_end: bool = True
+    # every segment's IMU sampled at one instant goes out as one `sensors/imus` message (ImuFrame)
+    # instead of four `sensors/imu/<segment>`: every message costs its publisher and each receiver
+    # tens of µs, and four in a row hold the last back. false: the per-segment streams (IMUs that
+    # are separate devices). The synthetic source and mcap replay (a per-segment recording's
+    # samples joined per instant) follow it; LSL's per-segment inlets stay per segment.
+    imu_frames: bool = True
     synthetic: SyntheticConfig = msgspec.field(default_factory=SyntheticConfig)
     dataset: str = ""  # folder of interchange .npz recordings, or one file
     mcap: str = ""  # a myolink recording: its sensors/** and truth/** are republished

@@ -1,4 +1,4 @@
-"""Acquisition: publishes `sensors/emg`, `sensors/imu/<segment>` and `truth/**` from one source."""
+"""Acquisition: publishes `sensors/emg`, `sensors/imus` (or `sensors/imu/<segment>`) and `truth/**` from one source."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from common import streams
 from common.bus import Publisher
 from common.clock import now_ns
 from common.errors import UserError
-from common.messages import ArmTruth, EmgBlock, HandTruth, ImuSample, Message
+from common.messages import SEGMENTS, ArmTruth, EmgBlock, HandTruth, ImuFrame, ImuSample, Message
 from common.service import Service
 from common.streams import Stream
 from services.acquisition.config import AcquisitionConfig
@@ -98,6 +98,8 @@ class AcquisitionService(Service[AcquisitionConfig]):
             self._lag_sum_ns += lag
             self._lag_max_ns = max(self._lag_max_ns, lag)
             self._emg_blocks += 1
+        elif isinstance(msg, ImuFrame):
+            self.imu_samples += len(msg.readings)
         elif isinstance(msg, ImuSample):
             self.imu_samples += 1
 
@@ -105,7 +107,7 @@ class AcquisitionService(Service[AcquisitionConfig]):
         elapsed = max((now_ns() - self.t0_ns) / 1e9, 1e-9)
         return {
             "emg_rate_hz": self.emg_samples / elapsed,
-            "imu_rate_hz": self.imu_samples / 4 / elapsed,
+            "imu_rate_hz": self.imu_samples / len(SEGMENTS) / elapsed,
             "emg_publish_lag_us_mean": self._lag_sum_ns / max(self._emg_blocks, 1) / 1e3,
             "emg_publish_lag_us_max": self._lag_max_ns / 1e3,
         }

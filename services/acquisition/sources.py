@@ -23,16 +23,20 @@ from common.messages import (
     EmgBlock,
     HandTruth,
     Header,
+    ImuFrame,
+    ImuReading,
     ImuSample,
     NDArray,
     RobotState,
     TrialTarget,
+    unframe,
 )
 from common.playback import Player
 from common.world.closed_loop import Goal
 from common.world.operator import SyntheticOperator
 from services.acquisition.blocks import Out, sanitize, stamp_of
 from services.acquisition.config import AcquisitionConfig
+from services.acquisition.imu_frames import ImuFrameJoiner, split
 
 GENERATE_AHEAD_S = 0.05  # synthesised this far ahead at once: numpy's per-call cost, amortised
 
@@ -195,18 +199,20 @@ class SyntheticSource:
 
     def _imu(self, fr) -> Iterator[Out]:
         stamp = self._frame_stamp(fr)
-        for seg, stream, quat in zip(SEGMENTS, self._imu_streams, fr.quat_wxyz, strict=True):
-            _, gyro, acc = fr.sensors[seg]
-            yield (
-                stream,
-                ImuSample(
-                    header=Header(stamp_ns=stamp),
-                    segment=seg,
-                    quat_wxyz=quat.tolist(),
-                    gyro_rad_s=gyro.tolist(),
-                    acc_m_s2=acc.tolist(),
-                ),
+        readings = [
+            ImuReading(
+                segment=seg,
+                quat_wxyz=quat.tolist(),
+                gyro_rad_s=fr.sensors[seg][1].tolist(),
+                acc_m_s2=fr.sensors[seg][2].tolist(),
             )
+            for seg, quat in zip(SEGMENTS, fr.quat_wxyz, strict=True)
+        ]
+        frame = ImuFrame(header=Header(stamp_ns=stamp), readings=readings)
+        if self.cfg.imu_frames:
+            yield (streams.IMU_FRAME, frame)
+        else:
+            yield from zip(self._imu_streams, split(frame), strict=True)
         if self.cfg.publish_truth:
             yield (
                 streams.TRUTH_ARM,
@@ -334,12 +340,17 @@ class DatasetSource:
 
 
 class McapSource:
-    """Republishes the sensor and truth streams of a myolink recording."""
+    """Republishes the sensor and truth streams of a myolink recording.
+
+    IMUs go out in the configured form whatever the recording holds: a per-segment recording's
+    samples joined into frames (`imu_frames`), a frame recording's split per segment (not)."""
 
     name = "mcap"
 
     def __init__(self, cfg: AcquisitionConfig) -> None:
         self.player = Player(cfg.mcap, speed=cfg.speed, include=("sensors/", "truth/"), loop=cfg.loop)
+        self.frames = cfg.imu_frames
+        self._joiner = ImuFrameJoiner(SEGMENTS)
         self.finished = False
 
     def start(self, t0_ns: int) -> None:
@@ -347,8 +358,18 @@ class McapSource:
 
     def due(self, now_ns: int) -> Iterator[Out]:
         for name, payload in self.player.due(now_ns):
-            yield streams.lookup(name), payload
+            stream = streams.lookup(name)
+            if stream.type is ImuSample and self.frames:
+                for frame in self._joiner.add(streams.any_decoder.decode(unframe(payload))):
+                    yield streams.IMU_FRAME, frame
+            elif stream.type is ImuFrame and not self.frames:
+                for sample in split(streams.any_decoder.decode(unframe(payload))):
+                    yield streams.IMU.at(sample.segment), sample
+            else:
+                yield stream, payload
         self.finished = self.player.finished
+        if self.finished:
+            yield from ((streams.IMU_FRAME, f) for f in self._joiner.flush())
 
 
 def make_source(cfg: AcquisitionConfig):

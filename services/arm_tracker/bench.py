@@ -7,6 +7,8 @@ an ArmTrackerService on a FakeBus, which runs the real codec and checks; only th
 timed (process_time). Two code versions that print the same digest computed the same joint
 targets to the bit. Only APIs older versions have too are used, so the file can be run against
 another checkout: `PYTHONPATH=<checkout> python services/arm_tracker/bench.py --json`.
+`--frames` delivers each tick as one `sensors/imus` frame instead of four per-segment samples
+(the same digest: the same targets), still counted per IMU sample (four a frame).
 """
 
 from __future__ import annotations
@@ -24,8 +26,11 @@ import numpy as np
 CALIBRATION_S = 15.0  # the scenario's three postures end before this
 
 
-def operator_ticks(seconds: float, seed: int = 0) -> tuple[list[tuple[int, list[bytes]]], dict]:
-    """(stamp, the four encoded ImuSamples) per tick after the calibration, and its calibration."""
+def operator_ticks(
+    seconds: float, seed: int = 0, as_frames: bool = False
+) -> tuple[list[tuple[int, list[bytes]]], dict]:
+    """(stamp, the four encoded ImuSamples, or one ImuFrame) per tick after the calibration, and
+    its calibration."""
     from common.arm_model import CALIBRATION_POSTURES_RAD, SEGMENTS
     from common.messages import Header, ImuSample, encode
     from common.world.operator import SyntheticConfig, SyntheticOperator
@@ -45,6 +50,15 @@ def operator_ticks(seconds: float, seed: int = 0) -> tuple[list[tuple[int, list[
     for f in frames:
         if end_s < f.t_s <= end_s + seconds:
             stamp = 10**12 + round(f.t_s * 1e9)
+            if as_frames:
+                from common.messages import ImuFrame, ImuReading
+
+                parts = [
+                    ImuReading(segment=s, quat_wxyz=q.tolist())
+                    for s, q in zip(SEGMENTS, f.quat_wxyz, strict=True)
+                ]
+                ticks.append((stamp, [encode(ImuFrame(header=Header(stamp_ns=stamp), readings=parts))]))
+                continue
             msgs = [
                 encode(ImuSample(header=Header(stamp_ns=stamp), segment=s, quat_wxyz=q.tolist()))
                 for s, q in zip(SEGMENTS, f.quat_wxyz, strict=True)
@@ -53,7 +67,7 @@ def operator_ticks(seconds: float, seed: int = 0) -> tuple[list[tuple[int, list[
     return ticks, calibrate(captured).to_json()
 
 
-def run_arm_bench(seconds: float = 30.0, repeats: int = 3) -> dict:
+def run_arm_bench(seconds: float = 30.0, repeats: int = 3, frames: bool = False) -> dict:
     """CPU µs per IMU sample delivered to the service (median of repeats), and the targets' digest."""
     from common import streams
     from common.arm_model import SEGMENTS
@@ -61,8 +75,8 @@ def run_arm_bench(seconds: float = 30.0, repeats: int = 3) -> dict:
     from services.arm_tracker.config import ArmTrackerConfig
     from services.arm_tracker.service import ArmTrackerService
 
-    ticks, calibration = operator_ticks(seconds)
-    imu = [streams.IMU.at(s) for s in SEGMENTS]
+    ticks, calibration = operator_ticks(seconds, as_frames=frames)
+    imu = [streams.IMU_FRAME] if frames else [streams.IMU.at(s) for s in SEGMENTS]
     per_sample_us, digests, targets = [], set(), 0
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "calibration.json"
@@ -79,7 +93,7 @@ def run_arm_bench(seconds: float = 30.0, repeats: int = 3) -> dict:
                 for stream, payload in zip(imu, msgs, strict=True):
                     bus.inject(stream, payload)
                 cpu += time.process_time() - t0
-            per_sample_us.append(cpu * 1e6 / (len(ticks) * len(imu)))
+            per_sample_us.append(cpu * 1e6 / (len(ticks) * len(SEGMENTS)))
             out = bus.published(streams.JOINT_TARGET)
             targets = len(out)
             h = hashlib.sha256()
@@ -88,7 +102,8 @@ def run_arm_bench(seconds: float = 30.0, repeats: int = 3) -> dict:
             digests.add(h.hexdigest()[:16])
     return {
         "seconds": seconds,
-        "imu_samples": len(ticks) * len(imu),
+        "imu_messages": "frames" if frames else "per_segment",
+        "imu_samples": len(ticks) * len(SEGMENTS),
         "joint_targets": targets,
         "repeats": repeats,
         "cpu_us_per_imu_sample": round(statistics.median(per_sample_us), 1),
@@ -101,9 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=30.0)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--frames", action="store_true", help="one sensors/imus frame per tick")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    result = run_arm_bench(args.seconds, args.repeats)
+    result = run_arm_bench(args.seconds, args.repeats, args.frames)
     print(json.dumps(result) if args.json else "\n".join(f"{k}: {v}" for k, v in result.items()))
     return 0
 

@@ -30,6 +30,9 @@ def register(cli: CommandLine) -> None:
     p = cli.bench.add_parser("arm", help="the arm tracker's CPU per IMU sample (the service on a fake bus)")
     p.add_argument("--seconds", type=float, default=30.0, help="of the operator's movement after calibration")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument(
+        "--frames", action="store_true", help="each tick as one sensors/imus frame (the default live)"
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_arm)
 
@@ -40,7 +43,9 @@ def cmd_bench_arm(args: argparse.Namespace) -> int:
     if not args.seconds > 0 or args.repeats < 1:
         raise UserError("--seconds must be > 0 and --repeats ≥ 1")
     return main(
-        [f"--seconds={args.seconds}", f"--repeats={args.repeats}"] + (["--json"] if args.json else [])
+        [f"--seconds={args.seconds}", f"--repeats={args.repeats}"]
+        + (["--json"] if args.json else [])
+        + (["--frames"] if args.frames else [])
     )
 
 

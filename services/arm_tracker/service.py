@@ -1,6 +1,8 @@
-"""Arm tracker: four IMU streams → calibrated joint angles → `arm/joint_target` at the IMU rate.
+"""Arm tracker: the four IMUs → calibrated joint angles → `arm/joint_target` at the IMU rate.
 
-Joint targets are computed in the IMU callback as soon as the fourth sample of a tick arrives
+The IMUs come either as one `sensors/imus` frame per sampling instant or as four
+`sensors/imu/<segment>` streams (both are subscribed; the same data give the same targets to the
+bit). Joint targets are computed in the IMU callback as soon as a tick's last segment arrives
 (no polling delay). The loop only watches for stale inputs: then nothing is published, health
 says degraded, and the filter restarts cleanly when data return.
 
@@ -20,7 +22,7 @@ import numpy as np
 
 from common import streams
 from common.arm_model import SEGMENTS
-from common.messages import CalibrationCue, Header, ImuSample, JointTarget
+from common.messages import CalibrationCue, Header, ImuFrame, ImuSample, JointTarget
 from common.rotations import quat_to_matrix
 from common.service import Service
 from services.arm_tracker.calibration import (
@@ -45,7 +47,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
     def start(self) -> None:
         c = self.config
         self._lock = threading.Lock()
-        self._latest: dict[str, ImuSample] = {}
+        self._headers: dict[str, Header] = {}  # each segment's newest sample's header
         self._rotations: dict[str, np.ndarray] = {}  # quat_to_matrix of each segment's newest sample
         self._received_ns: dict[str, int] = {}  # when each segment's newest sample arrived (our clock)
         keep = int(c.capture_window_s * c.imu_rate_hz)
@@ -64,6 +66,7 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
         self.pipeline: JointPipeline | None = None
         self._load_calibration()
         self._pub = self.bus.publisher(streams.JOINT_TARGET)
+        self.bus.subscribe(streams.IMU_FRAME, self._on_frame)
         for seg in SEGMENTS:
             self.bus.subscribe(streams.IMU.at(seg), self._on_imu)
         self.bus.subscribe(streams.CUE, self._on_cue, sporadic=True)
@@ -232,26 +235,46 @@ class ArmTrackerService(Service[ArmTrackerConfig]):
     def _on_imu(self, msg: ImuSample) -> None:
         R = quat_to_matrix(msg.quat_wxyz)
         with self._lock:
-            self._latest[msg.segment] = msg
-            self._rotations[msg.segment] = R
-            self._received_ns[msg.segment] = self.bus.clock()  # staleness is judged on our clock
-            self._history[msg.segment].append(R)
-            if len(self._latest) < len(SEGMENTS):
-                return
-            stamps = [m.header.stamp_ns for m in self._latest.values()]
-            newest = max(stamps)
-            if (
-                newest <= self._last_published_ns
-                or newest - min(stamps) > self.config.sync_tolerance_ms * 1e6
-            ):
-                return  # wait for the rest of this tick
-            self._last_published_ns = newest
-            S = dict(self._rotations)  # each converted once, as it arrived
-            self._ticks.append((S["upper_arm"], S["forearm"], S["hand"]))
-            if self.pipeline is None or self._stale:
-                return
-            q, clamped = self.pipeline(S)
-            headers = [m.header for m in self._latest.values()]
+            self._take(msg.segment, R, msg.header)
+            out = self._tick()
+        if out is not None:
+            self._publish(*out)
+
+    def _on_frame(self, frame: ImuFrame) -> None:
+        rotations = [(r.segment, quat_to_matrix(r.quat_wxyz)) for r in frame.readings]
+        with self._lock:
+            for segment, R in rotations:
+                self._take(segment, R, frame.header)
+            out = self._tick()
+        if out is not None:
+            self._publish(*out)
+
+    def _take(self, segment: str, R: np.ndarray, header: Header) -> None:
+        """One segment's newest orientation (under the lock)."""
+        self._headers[segment] = header
+        self._rotations[segment] = R
+        self._received_ns[segment] = self.bus.clock()  # staleness is judged on our clock
+        self._history[segment].append(R)
+
+    def _tick(self) -> tuple[np.ndarray, np.ndarray, list[Header]] | None:
+        """The joint targets once every segment of a new tick is in (under the lock), else None."""
+        if len(self._headers) < len(SEGMENTS):
+            return None
+        stamps = [h.stamp_ns for h in self._headers.values()]
+        newest = max(stamps)
+        if newest <= self._last_published_ns or newest - min(stamps) > self.config.sync_tolerance_ms * 1e6:
+            return None  # wait for the rest of this tick
+        self._last_published_ns = newest
+        S = dict(self._rotations)  # each converted once, as it arrived
+        self._ticks.append((S["upper_arm"], S["forearm"], S["hand"]))
+        if self.pipeline is None or self._stale:
+            return None
+        q, clamped = self.pipeline(S)
+        # a frame's four segments share one header: derive from it once
+        headers = list({id(h): h for h in self._headers.values()}.values())
+        return q, clamped, headers
+
+    def _publish(self, q: np.ndarray, clamped: np.ndarray, headers: list[Header]) -> None:
         if clamped.any():
             self.bus.counters.add("clamped")
         self._pub.put(

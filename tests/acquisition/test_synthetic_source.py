@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from common import streams
-from common.messages import EmgBlock, ImuSample
+from common.messages import EmgBlock, ImuFrame, ImuSample
 from common.rate import RateLoop
 from common.testing import FakeBus
 from services.acquisition.config import AcquisitionConfig
@@ -16,12 +16,12 @@ T0 = 1_000_000_000
 MS = 1_000_000
 
 
-def collect(src: SyntheticSource, now_ns: int) -> tuple[list[EmgBlock], list[ImuSample]]:
+def collect(src: SyntheticSource, now_ns: int) -> tuple[list[EmgBlock], list[ImuFrame | ImuSample]]:
     blocks, imus = [], []
     for stream, msg in src.due(now_ns):
         if stream == streams.EMG:
             blocks.append(msg)
-        elif stream == streams.IMU.at("hand"):
+        elif stream in (streams.IMU_FRAME, streams.IMU.at("hand")):  # a frame, or the hand's own stream
             imus.append(msg)
     return blocks, imus
 

@@ -59,7 +59,7 @@ def test_the_service_publishes_a_tenth_of_the_truth_messages_and_every_sample() 
     svc.stop()
     arm = bus.published(streams.TRUTH_ARM)
     hand = bus.published(streams.TRUTH_HAND)
-    imu = bus.published(streams.IMU.at("forearm"))
+    imu = bus.published(streams.IMU_FRAME)
     stamps = [s.header.stamp_ns for m in hand for s in m.samples()]
     assert len(hand) == len(arm) <= len(imu) // 10 + 1
     assert stamps == sorted(stamps) and len(stamps) == len(imu), "every 10 ms sample, once"

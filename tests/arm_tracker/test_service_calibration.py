@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from common import streams
-from common.messages import CalibrationCue, Header, ImuSample
+from common.messages import CalibrationCue, Header, ImuFrame, ImuSample
 from common.testing import FakeBus
 from services.acquisition.config import AcquisitionConfig
 from services.acquisition.sources import SyntheticSource
@@ -41,7 +41,7 @@ def run_operator(
                 continue
             if stream == streams.TRUTH_ARM:
                 svc.truth.append((msg.header.stamp_ns, msg.joint_rad))
-            elif isinstance(msg, ImuSample) or stream == streams.CUE:
+            elif isinstance(msg, ImuFrame | ImuSample) or stream == streams.CUE:
                 bus.inject(stream, msg)
         svc.step(now)
     return svc

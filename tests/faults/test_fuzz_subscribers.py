@@ -18,6 +18,8 @@ from common.messages import (
     EmgBlock,
     HandIntent,
     Health,
+    ImuFrame,
+    ImuReading,
     ImuSample,
     JointTarget,
     NDArray,
@@ -42,6 +44,10 @@ INPUTS = {  # service → (stream, messages that must be rejected, extreme but v
     "arm_tracker": [
         (streams.IMU.at("hand"), [ImuSample(segment="hand", quat_wxyz=[NAN, 0, 0, 1]),
                             ImuSample(segment="hand", quat_wxyz=[1e300, 0, 0, 0])], []),
+        (streams.IMU_FRAME, [ImuFrame(readings=[ImuReading(segment="hand", quat_wxyz=[NAN, 0, 0, 1])]),
+                             ImuFrame(readings=[]),
+                             ImuFrame(readings=[ImuReading(segment="hand", quat_wxyz=[1, 0, 0, 0], acc_m_s2=[INF] * 3)])],
+         [ImuFrame(readings=[ImuReading(segment="hand", quat_wxyz=[1, 0, 0, 0], gyro_rad_s=[1e30] * 3)])]),
         (streams.CUE, [], [CalibrationCue(posture=10**9)]),
     ],
     "hand_tracker": [

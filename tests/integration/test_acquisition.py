@@ -51,8 +51,9 @@ def test_up_with_the_synthetic_operator_for_30s_keeps_rate_and_loses_nothing(tmp
         if m.key.endswith(streams.EMG.name):
             emg_t.append(m.log_time_ns)
             emg_n.append(m.decode().samples.shape[0])
-        elif "/sensors/imu/" in m.key:
-            imu_t[m.key.rsplit("/", 1)[1]].append(m.log_time_ns)
+        elif m.key.endswith(streams.IMU_FRAME.name):  # every segment of one instant, one message
+            for r in m.decode().readings:
+                imu_t[r.segment].append(m.log_time_ns)
     emg_rate = (sum(emg_n) - emg_n[0]) / ((emg_t[-1] - emg_t[0]) / 1e9)
     imu_rates = {s: (len(t) - 1) / ((t[-1] - t[0]) / 1e9) for s, t in imu_t.items()}
     print(f"\nachieved over {(emg_t[-1] - emg_t[0]) / 1e9:.1f} s: sEMG {emg_rate:.2f} Hz, IMU {imu_rates}")

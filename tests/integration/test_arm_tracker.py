@@ -11,7 +11,7 @@ import pytest
 from common import streams
 from common.arm_model import SEGMENTS, segment_orientations
 from common.clock import now_ns
-from common.messages import Header, ImuSample, JointTarget
+from common.messages import Header, ImuFrame, ImuReading, ImuSample, JointTarget
 from common.rotations import matrix_to_quat
 from services.arm_tracker.calibration import Calibration
 from tests.procs import alive_set, stop, wait_until
@@ -19,7 +19,8 @@ from tests.procs import alive_set, stop, wait_until
 pytestmark = pytest.mark.integration
 
 
-def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_path):
+@pytest.mark.parametrize("imu_frames", [True, False])
+def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_path, imu_frames):
     truth: list = []
     targets: list[JointTarget] = []
 
@@ -29,7 +30,8 @@ def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_
     cal_file = tmp_path / "cal.json"
     hub.spawn("arm_tracker", f'arm_tracker.calibration_file="{cal_file}"', log=tmp_path / "arm.log")
     wait_until(lambda: "arm_tracker" in alive, 20, "arm tracker alive")
-    hub.spawn("acquisition", "acquisition.synthetic.seed=11", "acquisition.wait_for_subscriber_s=0")
+    hub.spawn("acquisition", "acquisition.synthetic.seed=11", "acquisition.wait_for_subscriber_s=0",
+              f"acquisition.imu_frames={str(imu_frames).lower()}")  # fmt: skip
     wait_until(lambda: len(targets) > 600, 60, "joint targets after calibration")
     assert json.loads(cal_file.read_text())["version"] == 2
     by_stamp = {s.header.stamp_ns: np.array(s.joint_rad) for m in truth for s in m.samples()}
@@ -43,8 +45,9 @@ def test_calibrates_from_the_synthetic_cues_and_tracks_the_true_angles(hub, tmp_
     rmse = np.rad2deg(np.sqrt((err**2).mean(axis=0)))
     print(f"\nlive joint RMSE per joint (deg): {np.round(rmse, 2)}")
     assert len(err) > 400 and rmse.max() < 3.0
-    # provenance: each target carries the four IMU samples' origins
-    assert {o.stream for o in targets[-1].header.origin} == {streams.IMU.at(s).name for s in SEGMENTS}
+    # provenance (the IMU → joint latency's origin): the frame's, or the four samples'
+    expected = {streams.IMU_FRAME.name} if imu_frames else {streams.IMU.at(s).name for s in SEGMENTS}
+    assert {o.stream for o in targets[-1].header.origin} == expected
 
 
 def test_stale_imu_stops_joint_targets_marks_degraded_and_recovers(hub, tmp_path):
@@ -91,8 +94,15 @@ def test_stale_imu_stops_joint_targets_marks_degraded_and_recovers(hub, tmp_path
     before = status()["counters"].get("rejected.invalid", 0)
     for bad in ([float("nan"), 0, 0, 1], [2.0, 0, 0, 0]):
         pubs["hand"].put(ImuSample(header=Header(stamp_ns=now_ns()), segment="hand", quat_wxyz=bad))
+    good = [ImuReading(segment=s, quat_wxyz=matrix_to_quat(links[s]).tolist()) for s in SEGMENTS]
+    hub.bus.publisher(streams.IMU_FRAME).put(  # one bad part refuses the whole frame
+        ImuFrame(
+            header=Header(stamp_ns=now_ns()),
+            readings=[*good[:3], ImuReading(segment="hand", quat_wxyz=[1e300, 0, 0, 0])],
+        )
+    )
     wait_until(
-        lambda: status()["counters"].get("rejected.invalid", 0) == before + 2, 5, "bad quaternions counted"
+        lambda: status()["counters"].get("rejected.invalid", 0) == before + 3, 5, "bad quaternions counted"
     )
     for _ in range(100):  # the forearm comes back
         tick()
