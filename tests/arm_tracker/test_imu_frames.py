@@ -3,18 +3,21 @@
 
 from __future__ import annotations
 
+import msgspec
 import numpy as np
 import pytest
 
-from common import streams
+from common import keys, streams
+from common.mcap_io import McapWriter
 from common.messages import ImuFrame, ImuSample
 from common.testing import FakeBus
 from services.acquisition.config import AcquisitionConfig
-from services.acquisition.sources import SyntheticSource
+from services.acquisition.sources import McapSource, SyntheticSource
 from services.arm_tracker.config import ArmTrackerConfig
 from services.arm_tracker.service import ArmTrackerService
 
 SECONDS = 16.0  # the three calibration postures (0–11 s), then the reach
+T0 = 1_000_000_000
 
 
 def track(imu_frames: bool, tmp_path, drop_segment_at_s: float = 0.0) -> tuple[ArmTrackerService, int]:
@@ -68,3 +71,36 @@ def test_a_segment_missing_from_the_frames_goes_stale_as_a_silent_stream_does(im
     last = svc.bus.published(streams.JOINT_TARGET)[-1].header.stamp_ns
     assert last < svc.bus.clock() - 1.5e9, "no targets on a missing segment"
     assert svc.gauges()["max_input_age_ms"] > 1000
+
+
+def test_a_recording_made_before_frames_replays_into_the_same_targets_either_way(tmp_path):
+    """A per-segment recording through acquisition's mcap source, joined into frames (the default)
+    or as recorded: the tracker, calibrated as it was live, gives the same targets to the bit."""
+    live, _ = track(False, tmp_path)  # calibrates from the cues and saves the calibration
+    source = SyntheticSource(AcquisitionConfig(imu_frames=False, max_backlog_ms=0.0))
+    source.start(T0)
+    w = McapWriter(tmp_path / "old.mcap", info={"rig": "test"})
+    for k in range(1, round(SECONDS * 200) + 1):
+        for stream, msg in source.due(T0 + k * 5_000_000):
+            if isinstance(msg, ImuSample):
+                w.write(keys.key("test", stream.name), "ImuSample", msgspec.json.encode(msg),
+                        msg.header.stamp_ns + 100_000, msg.header.stamp_ns, k)  # fmt: skip
+    w.close()
+    targets = {}
+    for imu_frames in (True, False):
+        bus = FakeBus(service="arm_tracker")
+        cfg = ArmTrackerConfig(calibration_file=live.config.calibration_file)
+        svc = ArmTrackerService(cfg, bus)
+        svc.start()
+        replay = McapSource(AcquisitionConfig(source="mcap", mcap=str(tmp_path / "old.mcap"), loop=False,
+                                              imu_frames=imu_frames))  # fmt: skip
+        replay.start(bus.clock())
+        while not replay.finished:
+            bus.clock.ns += 5_000_000
+            for stream, msg in replay.due(bus.clock.ns):
+                assert (stream == streams.IMU_FRAME) == imu_frames
+                bus.inject(stream, msg)
+            svc.step(bus.clock.ns)
+        targets[imu_frames] = np.array([t.joint_rad for t in bus.published(streams.JOINT_TARGET)])
+    assert len(targets[True]) == len(targets[False]) > 1000
+    assert np.max(np.abs(targets[True] - targets[False])) == 0.0
