@@ -40,11 +40,13 @@ def _timed(fn: Callable[..., Any], spent: dict[str, float], part: str) -> Callab
     return wrapper
 
 
-def bench_scenario(scenario: str, seconds: float = 10.0, seed: int = 0) -> dict[str, float]:
+def bench_scenario(
+    scenario: str, seconds: float = 10.0, seed: int = 0, mpc_solver: str = "exact"
+) -> dict[str, float]:
     """CPU µs per step of each part of the service for one scripted scenario."""
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; expected one of {SCENARIOS}")
-    config = ProsthesisConfig(seed=seed)
+    config = ProsthesisConfig(seed=seed, mpc_solver=mpc_solver)
     svc = ProsthesisService(config, FakeBus(service="prosthesis"))
     svc.start()
     spent = dict.fromkeys(("step", *PARTS), 0.0)
@@ -68,14 +70,25 @@ def bench_scenario(scenario: str, seconds: float = 10.0, seed: int = 0) -> dict[
         svc.stop()
     out = {part: round(s / n * 1e6, 1) for part, s in spent.items()}
     out["steps"] = n
+    solves = np.array(svc.controller.solve_times_s(cpu=True)) * 1e6
+    out["mpc_solves"] = len(solves)
+    if len(solves):  # each solve's own CPU time (thread time around it, inside "controller")
+        out["mpc_solve_cpu_us"] = {"mean": round(float(solves.mean()), 1), "p50": round(float(np.median(solves)), 1),
+                                   "p99": round(float(np.percentile(solves, 99)), 1)}  # fmt: skip
+        out["mpc_solves_per_cpu_s"] = round(1e6 / float(solves.mean()))
     return out
 
 
-def run_prosthesis_bench(seconds: float = 10.0, seed: int = 0) -> dict:
+def run_prosthesis_bench(seconds: float = 10.0, seed: int = 0, mpc_solver: str = "exact") -> dict:
     """Both scenarios; µs per step and the share of one core at the service's 100 Hz."""
-    result: dict = {"seconds": seconds, "seed": seed, "unit": "CPU µs per 10 ms step"}
+    result: dict = {
+        "seconds": seconds,
+        "seed": seed,
+        "mpc_solver": mpc_solver,
+        "unit": "CPU µs per 10 ms step",
+    }
     for scenario in SCENARIOS:
-        r = bench_scenario(scenario, seconds, seed)
+        r = bench_scenario(scenario, seconds, seed, mpc_solver)
         r["core_pct_at_100_hz"] = round(r["step"] / 1e4 * 100, 2)
         result[scenario] = r
     return result

@@ -9,6 +9,7 @@ from pathlib import Path
 from common.cli import CommandLine
 from common.errors import UserError
 from services.prosthesis.config import PREDICTORS
+from services.prosthesis.mpc import MPC_SOLVERS
 
 
 def register(cli: CommandLine) -> None:
@@ -28,6 +29,8 @@ def register(cli: CommandLine) -> None:
     )
     p.add_argument("--mpc-predictor", default="full", choices=PREDICTORS,
                    help="LIA + MPC's models: full; sensor (no stiction kick); paper (raw readings)")  # fmt: skip
+    p.add_argument("--mpc-solver", default="exact", choices=MPC_SOLVERS,
+                   help="the MPC's QP solver: exact (active-set); osqp (the figures before 2026-12-22)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", default="runs/eval/prosthesis.json", help="JSON result; the plot goes beside it")
     p.add_argument("--json", action="store_true")
@@ -36,6 +39,7 @@ def register(cli: CommandLine) -> None:
     p = cli.bench.add_parser("prosthesis", help="the prosthesis service's CPU per 10 ms step, per part")
     p.add_argument("--seconds", type=float, default=10.0, help="hand time per scenario (idle, grasp)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mpc-solver", default="exact", choices=MPC_SOLVERS, help="the MPC's QP solver")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench_prosthesis)
 
@@ -90,7 +94,7 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
         plant = plant.without(*args.without.split(","))
     result, traces = evaluate_prosthesis(seconds=args.seconds, seed=args.seed, trials=args.trials, objects=objects,
                                          modes=modes, plant=plant, predictor=args.mpc_predictor,
-                                         progress=not args.no_progress)  # fmt: skip
+                                         mpc_solver=args.mpc_solver, progress=not args.no_progress)  # fmt: skip
     out = Path(args.out)
     result["plot"] = plot_trials(traces, str(out.with_suffix(".png")))
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -123,8 +127,9 @@ def cmd_eval_prosthesis(args: argparse.Namespace) -> int:
             if modes is None or len(modes) > 1
             else ""
         )
-        print(f"{wins}MPC solve p50 {ms['p50']:.3f} ms, "
-              f"p99 {ms['p99']:.3f} ms (CPU time p50 {cpu['p50']:.3f}, p99 {cpu['p99']:.3f} ms)")  # fmt: skip
+        print(f"{wins}MPC ({result['mpc_solver']}) solve p50 {ms['p50']:.3f} ms, "
+              f"p99 {ms['p99']:.3f} ms (CPU time p50 {cpu['p50']:.3f}, p99 {cpu['p99']:.3f} ms); "
+              f"{result['mpc_failures']} failed solves")  # fmt: skip
     print(f"plot: {result['plot']}")
     return 0
 
@@ -134,12 +139,13 @@ def cmd_bench_prosthesis(args: argparse.Namespace) -> int:
 
     if not args.seconds > 0:
         raise UserError(f"--seconds {args.seconds}: must be above 0")
-    result = run_prosthesis_bench(args.seconds, args.seed)
+    result = run_prosthesis_bench(args.seconds, args.seed, args.mpc_solver)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     print(
-        f"prosthesis service, {result['unit']} ({args.seconds:g} s of hand time per scenario, seed {args.seed}):"
+        f"prosthesis service, {result['unit']} ({args.seconds:g} s of hand time per scenario, seed {args.seed},"
+        f" MPC solver {args.mpc_solver}):"
     )
     print(f"{'scenario':<9} {'step':>8} " + " ".join(f"{p:>11}" for p in PARTS) + f" {'% of a core':>12}")
     for scenario in ("idle", "grasp"):

@@ -104,6 +104,7 @@ class PlantConfig(_Params):
 class ProsthesisConfig(ServiceConfig):
     rate_hz: float = 100.0  # force control period 10 ms (Wu & Wu)
     mode: str = "mpc"  # mpc | admittance | pid; switch at run time with ctl/prosthesis/mode
+    mpc_solver: str = "exact"  # exact (DAQP, active-set) | osqp (ADMM, the solver until 2026-12-22)
     object: str = "sponge"  # sponge | cotton_doll | silica_gel_column | empty_bottle
     max_intent_age_ms: float = 150.0  # older intent: hold the current grip
     k_p: float = 1.0  # grasp force = k_p · intent force, shared by the grasp's fingers

@@ -53,17 +53,21 @@ class FingerParams:
     drive: CylinderDriveConfig | None = None
 
     @classmethod
-    def for_plant(cls, plant: PlantConfig, predictor: str = "full") -> FingerParams:
+    def for_plant(
+        cls, plant: PlantConfig, predictor: str = "full", mpc_solver: str = "exact"
+    ) -> FingerParams:
         """LIA + MPC's models of its own hand: the film's datasheet and the cylinder's identified
         breakaway; never a trial's draws (stiffness, offsets, sensor gains, noise).
 
         predictor: "full"; "sensor" (no stiction kick); "paper" (the paper's LIA on raw readings).
+        mpc_solver: one of mpc.MPC_SOLVERS ("osqp" reproduces the figures before 2026-12-22).
         """
         if predictor not in PREDICTORS:
             raise ValueError(f"unknown predictor {predictor!r}; expected one of {PREDICTORS}")
+        mpc = MpcParams(solver=mpc_solver)
         if predictor == "paper":
-            return cls()
-        return cls(sensor=plant.sensor, drive=plant.drive if predictor == "full" else None)
+            return cls(mpc=mpc)
+        return cls(sensor=plant.sensor, drive=plant.drive if predictor == "full" else None, mpc=mpc)
 
 
 def clamp_target(force_n: float, limit_n: float) -> tuple[float | None, str]:

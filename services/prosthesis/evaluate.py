@@ -69,13 +69,14 @@ class Trial:
     u: np.ndarray  # (steps, fingers)
     solve_s: list[float]  # wall time of each MPC solve
     solve_cpu_s: list[float]  # and its CPU time
+    mpc_failures: int = 0  # MPC solves that found no solution
 
 
 def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed: int = 0,
               params: FingerParams | None = None, plant: PlantConfig | None = None,
-              predictor: str = "full") -> Trial:  # fmt: skip
+              predictor: str = "full", mpc_solver: str = "exact") -> Trial:  # fmt: skip
     hand = ProstheticHand(obj, seed=seed, plant=plant)
-    params = params or FingerParams.for_plant(hand.plant, predictor)
+    params = params or FingerParams.for_plant(hand.plant, predictor, mpc_solver)
     ctl = HandController(mode, limit_n=obj.limit_n, params=params)
     n = round(seconds / 0.01)
     t = np.arange(n) * 0.01
@@ -87,7 +88,8 @@ def run_trial(obj: SoftObject, mode: str, kind: str, seconds: float = 14.0, seed
         readings = hand.step(u)
         force[k], measured[k] = hand.truth_force_n(), readings.pressure_n.sum(axis=1)
         xs[k], us[k] = readings.x_mm, u
-    return Trial(t, target, force, measured, xs, us, ctl.solve_times_s(), ctl.solve_times_s(cpu=True))
+    return Trial(t, target, force, measured, xs, us, ctl.solve_times_s(), ctl.solve_times_s(cpu=True),
+                 ctl.mpc_failures())  # fmt: skip
 
 
 def errors(trial: Trial, settle_s: float) -> dict[str, float]:
@@ -111,7 +113,7 @@ def _cell(per_trial: list[dict[str, float]]) -> dict:
 def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int = 0, trials: int = 5,
                         objects: list[str] | None = None, modes: list[str] | None = None,
                         plant: PlantConfig | None = None, predictor: str = "full",
-                        progress: bool = True) -> tuple[dict, dict]:  # fmt: skip
+                        mpc_solver: str = "exact", progress: bool = True) -> tuple[dict, dict]:  # fmt: skip
     """Every object × mode × target over `trials` seeded benches (seeds seed, seed + 1, …): each
     seed draws its own stiffness, contact offsets, sensor gains and noise."""
     from tqdm import tqdm
@@ -123,14 +125,18 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
     traces: dict = {}
     solve: list[float] = []
     solve_cpu: list[float] = []
+    failures = 0
     for o, m, k, s in tqdm(jobs, desc="prosthesis trials", disable=not progress):
-        trial = run_trial(OBJECTS[o], m, k, seconds, s, plant=plant, predictor=predictor)
+        trial = run_trial(
+            OBJECTS[o], m, k, seconds, s, plant=plant, predictor=predictor, mpc_solver=mpc_solver
+        )
         per_trial.setdefault((o, m, k), []).append(errors(trial, settle_s))
         if s == seed:
             traces[(o, m, k)] = trial
         if m == "mpc":
             solve += trial.solve_s
             solve_cpu += trial.solve_cpu_s
+            failures += trial.mpc_failures
     table = {o: {m: {k: _cell(per_trial[(o, m, k)]) for k in TARGETS} for m in modes} for o in names}
     best = {o: {k: min(modes, key=lambda m, o=o, k=k: table[o][m][k]["rmse"]["mean"]) for k in TARGETS}
             for o in names}  # fmt: skip
@@ -142,7 +148,7 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
     in_band = [lo <= ratios[o][m][k] <= hi for o in names for m in modes if m in BASELINES for k in TARGETS]
     result = {
         "seed": seed, "trials": trials, "seconds": seconds, "settle_s": settle_s, "mpc_predictor": predictor,
-        "plant": msgspec.to_builtins(plant or PlantConfig()),
+        "mpc_solver": mpc_solver, "plant": msgspec.to_builtins(plant or PlantConfig()),
         "table": table, "paper_table_1": paper, "rmse_ratio_to_paper": ratios,
         "baselines_in_band": {"band": list(CALIBRATION_BAND), "cells": len(in_band), "in_band": sum(in_band)},
         "best_mode": best,
@@ -155,6 +161,8 @@ def evaluate_prosthesis(seconds: float = 14.0, settle_s: float = 2.5, seed: int 
             times = np.array(samples) * 1e3
             result[name] = {"p50": float(np.percentile(times, 50)), "p99": float(np.percentile(times, 99)),
                             "max": float(times.max()), "n": len(times)}  # fmt: skip
+    if solve:
+        result["mpc_failures"] = failures  # solves that fell back to a move at the rated speed
     return result, traces
 
 

@@ -43,6 +43,10 @@ class HandController:
     def phases(self) -> list[str]:
         return [f.phase for f in self.fingers]
 
+    def mpc_failures(self) -> int:
+        """MPC solves that found no solution, all fingers (each fell back to a safe move)."""
+        return sum(f.mpc.failures for f in self.fingers)
+
     def solve_times_s(self, cpu: bool = False) -> list[float]:
         """Every MPC solve's wall time (or CPU time), all fingers."""
         return [t for f in self.fingers for t in (f.mpc.cpu_times_s if cpu else f.mpc.solve_times_s)]

@@ -23,6 +23,7 @@ from services.prosthesis.config import ProsthesisConfig
 from services.prosthesis.control import LIMIT_MARGIN, MODES, FingerParams, clamp_target
 from services.prosthesis.hand_control import GRASP_FINGERS, HandController
 from services.prosthesis.mechanism import FINGERS, FingerGeometry, joint_angles, phalanx_segments
+from services.prosthesis.mpc import MPC_SOLVERS
 from services.prosthesis.objects import OBJECTS
 from services.prosthesis.plant import ProstheticHand
 
@@ -37,10 +38,14 @@ class ProsthesisService(Service[ProsthesisConfig]):
             raise UserError(f"prosthesis.object {c.object!r} is not one of {sorted(OBJECTS)}")
         if c.mode not in MODES:
             raise UserError(f"prosthesis.mode {c.mode!r} is not one of {MODES}")
+        if c.mpc_solver not in MPC_SOLVERS:
+            raise UserError(f"prosthesis.mpc_solver {c.mpc_solver!r} is not one of {MPC_SOLVERS}")
         self.obj = OBJECTS[c.object]
         self.limit_n = min(c.hand_limit_n, self.obj.limit_n)
         self.hand = ProstheticHand(self.obj, seed=c.seed, plant=c.plant)
-        self.controller = HandController(c.mode, limit_n=self.limit_n, params=FingerParams.for_plant(c.plant))
+        params = FingerParams.for_plant(c.plant, mpc_solver=c.mpc_solver)
+        self.controller = HandController(c.mode, limit_n=self.limit_n, params=params)
+        self._mpc_failures = 0  # already counted in health's `mpc_failures`
         self._lock = threading.Lock()
         self._intent: HandIntent | None = None
         self._intent_new = False
@@ -105,6 +110,10 @@ class ProsthesisService(Service[ProsthesisConfig]):
                 f.mpc.last_solve_s = 0.0
             u = self.controller.step(self.targets, self._readings.x_mm, self._readings.pressure_n)
             slowest = max(f.mpc.last_solve_s for f in self.controller.fingers)
+        failures = self.controller.mpc_failures()
+        if failures > self._mpc_failures:  # each fell back to a move at the rated speed
+            self.bus.counters.add("mpc_failures", failures - self._mpc_failures)
+            self._mpc_failures = failures
         if any(f.fault for f in self.controller.fingers):
             self._flags.add("sensor_fault")
         self._readings = self.hand.step(u, 1.0 / c.rate_hz)
