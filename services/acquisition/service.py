@@ -1,4 +1,4 @@
-"""Acquisition: publishes `sensors/emg`, `sensors/imu/<segment>` and `truth/**` from one source."""
+"""Acquisition: publishes `sensors/emg`, `sensors/imus` (or `sensors/imu/<segment>`) and `truth/**` from one source."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from common import streams
 from common.bus import Publisher
 from common.clock import now_ns
 from common.errors import UserError
-from common.messages import ArmTruth, EmgBlock, HandTruth, ImuSample, Message
+from common.messages import SEGMENTS, ArmTruth, EmgBlock, HandTruth, ImuFrame, ImuSample, Message
 from common.service import Service
 from common.streams import Stream
 from services.acquisition.config import AcquisitionConfig
@@ -24,6 +24,15 @@ class AcquisitionService(Service[AcquisitionConfig]):
         c = self.config
         fs = getattr(getattr(self, "source", None), "fs", 0.0) or c.emg_rate_hz
         return c.rate_hz or max(fs, 200.0) / c.block_size
+
+    def loop_anchor_ns(self) -> int | None:
+        """Wake when a block's last sample is due, where the source says when (the synthetic
+        operator) and a tick is one block: a loop started at an arbitrary phase held each block
+        back by up to a period (1.2 ms p50 sEMG and 5.3 ms IMU lag, 2026-12-22)."""
+        due = getattr(self.source, "first_block_due_ns", None)
+        if due is None or abs(self.loop_rate_hz() * self.config.block_size - self.source.fs) > 1e-6:
+            return None
+        return due
 
     def start(self) -> None:
         self.source = make_source(self.config)
@@ -89,6 +98,8 @@ class AcquisitionService(Service[AcquisitionConfig]):
             self._lag_sum_ns += lag
             self._lag_max_ns = max(self._lag_max_ns, lag)
             self._emg_blocks += 1
+        elif isinstance(msg, ImuFrame):
+            self.imu_samples += len(msg.readings)
         elif isinstance(msg, ImuSample):
             self.imu_samples += 1
 
@@ -96,7 +107,7 @@ class AcquisitionService(Service[AcquisitionConfig]):
         elapsed = max((now_ns() - self.t0_ns) / 1e9, 1e-9)
         return {
             "emg_rate_hz": self.emg_samples / elapsed,
-            "imu_rate_hz": self.imu_samples / 4 / elapsed,
+            "imu_rate_hz": self.imu_samples / len(SEGMENTS) / elapsed,
             "emg_publish_lag_us_mean": self._lag_sum_ns / max(self._emg_blocks, 1) / 1e3,
             "emg_publish_lag_us_max": self._lag_max_ns / 1e3,
         }

@@ -23,16 +23,20 @@ from common.messages import (
     EmgBlock,
     HandTruth,
     Header,
+    ImuFrame,
+    ImuReading,
     ImuSample,
     NDArray,
     RobotState,
     TrialTarget,
+    unframe,
 )
 from common.playback import Player
 from common.world.closed_loop import Goal
 from common.world.operator import SyntheticOperator
 from services.acquisition.blocks import Out, sanitize, stamp_of
 from services.acquisition.config import AcquisitionConfig
+from services.acquisition.imu_frames import ImuFrameJoiner, split
 
 GENERATE_AHEAD_S = 0.05  # synthesised this far ahead at once: numpy's per-call cost, amortised
 
@@ -53,13 +57,16 @@ class SyntheticSource:
         syn.emg.rate_hz = cfg.emg_rate_hz
         syn.imu.rate_hz = cfg.imu_rate_hz
         self.cfg = cfg
-        self.op = SyntheticOperator(syn)
+        bs = cfg.block_size
+        # the IMU hub samples with each block's last sEMG sample (one trigger, as rigs that
+        # synchronise their devices do): both leave at the same wake-up, none waits for the next
+        imu_phase_s = (bs - 1) / cfg.emg_rate_hz % (1.0 / cfg.imu_rate_hz) if cfg.imu_on_block_end else 0.0
+        self.op = SyntheticOperator(syn, imu_phase_s=imu_phase_s)
         self.fs = cfg.emg_rate_hz
         self.emitted = 0
         self.skipped = 0
         self.finished = False
         self._cued: set[float] = set()
-        bs = cfg.block_size
         self._chunk = bs * max(1, round(GENERATE_AHEAD_S * self.fs / bs))
         self._samples = np.zeros((0, self.op.n_channels), np.float32)
         self._frames: collections.deque = collections.deque()
@@ -68,6 +75,11 @@ class SyntheticSource:
 
     def start(self, t0_ns: int) -> None:
         self.t0_ns = t0_ns
+
+    @property
+    def first_block_due_ns(self) -> int:
+        """When the first block's last sample is taken (the next ones follow one block apart)."""
+        return stamp_of(self.t0_ns, self.cfg.block_size - 1, self.fs)
 
     @property
     def watches(self) -> bool:
@@ -99,7 +111,7 @@ class SyntheticSource:
             return
         if fr.t_s >= fr.onset_s + phase.duration_s - 0.1:
             self._cued.add(fr.onset_s)
-            stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
+            stamp = self._frame_stamp(fr)
             if phase.calibration is not None:
                 cue = CalibrationCue(
                     header=Header(stamp_ns=stamp), posture=phase.calibration, phase=phase.name
@@ -122,11 +134,17 @@ class SyntheticSource:
             self._frames.extend(frames)
         block, self._samples = self._samples[:n], self._samples[n:]
         end = self.emitted + n
-        per_frame = self.fs / self.op.imu_rate_hz
         frames = []
-        while self._frames and self._frames[0].index * per_frame < end:
+        while self._frames and self._sample_of(self._frames[0]) < end:
             frames.append(self._frames.popleft())
         return block, frames
+
+    def _sample_of(self, frame) -> int:
+        """The sEMG sample an IMU frame was taken with."""
+        return round(frame.t_s * self.fs)
+
+    def _frame_stamp(self, frame) -> int:
+        return self.t0_ns + round(frame.t_s * 1e9)
 
     def _skip_backlog(self, available: int) -> None:
         behind = available - self.emitted
@@ -142,8 +160,7 @@ class SyntheticSource:
             self._samples = self._samples[skip:]
         self.emitted += skip
         self.skipped += skip
-        per_frame = self.fs / self.op.imu_rate_hz
-        while self._frames and self._frames[0].index * per_frame < self.emitted:
+        while self._frames and self._sample_of(self._frames[0]) < self.emitted:
             self._frames.popleft()
 
     def due(self, now_ns: int) -> Iterator[Out]:
@@ -175,24 +192,27 @@ class SyntheticSource:
         the posture's samples are still the newest the arm tracker has (a starved moment at the
         end of a calibration posture once cost a whole run its calibration)."""
         per_frame = self.fs / self.op.imu_rate_hz
-        for k in range(math.ceil(start / per_frame), math.ceil(end / per_frame)):
-            t = k / self.op.imu_rate_hz
+        first = round(self.op.imu_phase_s * self.fs)  # the sample frame 0 was taken with
+        for k in range(math.ceil((start - first) / per_frame), math.ceil((end - first) / per_frame)):
+            t = self.op.imu_time_s(k)
             yield from self._cue(SimpleNamespace(t_s=t, onset_s=self.op.script.onset_s(t), index=k))
 
     def _imu(self, fr) -> Iterator[Out]:
-        stamp = stamp_of(self.t0_ns, fr.index, self.op.imu_rate_hz)
-        for seg, stream, quat in zip(SEGMENTS, self._imu_streams, fr.quat_wxyz, strict=True):
-            _, gyro, acc = fr.sensors[seg]
-            yield (
-                stream,
-                ImuSample(
-                    header=Header(stamp_ns=stamp),
-                    segment=seg,
-                    quat_wxyz=quat.tolist(),
-                    gyro_rad_s=gyro.tolist(),
-                    acc_m_s2=acc.tolist(),
-                ),
+        stamp = self._frame_stamp(fr)
+        readings = [
+            ImuReading(
+                segment=seg,
+                quat_wxyz=quat.tolist(),
+                gyro_rad_s=fr.sensors[seg][1].tolist(),
+                acc_m_s2=fr.sensors[seg][2].tolist(),
             )
+            for seg, quat in zip(SEGMENTS, fr.quat_wxyz, strict=True)
+        ]
+        frame = ImuFrame(header=Header(stamp_ns=stamp), readings=readings)
+        if self.cfg.imu_frames:
+            yield (streams.IMU_FRAME, frame)
+        else:
+            yield from zip(self._imu_streams, split(frame), strict=True)
         if self.cfg.publish_truth:
             yield (
                 streams.TRUTH_ARM,
@@ -320,12 +340,17 @@ class DatasetSource:
 
 
 class McapSource:
-    """Republishes the sensor and truth streams of a myolink recording."""
+    """Republishes the sensor and truth streams of a myolink recording.
+
+    IMUs go out in the configured form whatever the recording holds: a per-segment recording's
+    samples joined into frames (`imu_frames`), a frame recording's split per segment (not)."""
 
     name = "mcap"
 
     def __init__(self, cfg: AcquisitionConfig) -> None:
         self.player = Player(cfg.mcap, speed=cfg.speed, include=("sensors/", "truth/"), loop=cfg.loop)
+        self.frames = cfg.imu_frames
+        self._joiner = ImuFrameJoiner(SEGMENTS)
         self.finished = False
 
     def start(self, t0_ns: int) -> None:
@@ -333,8 +358,18 @@ class McapSource:
 
     def due(self, now_ns: int) -> Iterator[Out]:
         for name, payload in self.player.due(now_ns):
-            yield streams.lookup(name), payload
+            stream = streams.lookup(name)
+            if stream.type is ImuSample and self.frames:
+                for frame in self._joiner.add(streams.any_decoder.decode(unframe(payload))):
+                    yield streams.IMU_FRAME, frame
+            elif stream.type is ImuFrame and not self.frames:
+                for sample in split(streams.any_decoder.decode(unframe(payload))):
+                    yield streams.IMU.at(sample.segment), sample
+            else:
+                yield stream, payload
         self.finished = self.player.finished
+        if self.finished:
+            yield from ((streams.IMU_FRAME, f) for f in self._joiner.flush())
 
 
 def make_source(cfg: AcquisitionConfig):
