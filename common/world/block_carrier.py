@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import msgspec
 import numpy as np
 
-from common.arm_model import N_JOINTS
 from common.kinematics import site_pose
 from common.world.blocks import (
     BoxAndBlocks,
@@ -143,7 +142,3 @@ class BlockCarrier:
             return None
         self.step_since_s = now_s
         return self.steps[0], True
-
-    @staticmethod
-    def all_joints() -> np.ndarray:
-        return np.ones(N_JOINTS, bool)

@@ -142,7 +142,7 @@ FINGERTIP_DROP_M = (
 def carry_config(box: BoxAndBlocks) -> CarryConfig:
     """The carry for `box`: the standard's, or, in a scaled box, released at the carry height
     (the wrist 30 cm behind the pinch would come down on the partition; the block falls ~18 cm
-    into a compartment three times the standard's length)."""
+    into a compartment `scale` times the standard's length)."""
     cfg = CarryConfig()
     if box.scale == 1.0:
         return cfg
