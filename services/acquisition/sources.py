@@ -126,12 +126,15 @@ class SyntheticSource:
                 )
             yield (streams.CUE, cue)
 
+    def _refill(self) -> None:
+        samples, frames = self.op.advance(self._chunk)
+        self._samples = np.concatenate([self._samples, samples])
+        self._frames.extend(frames)
+
     def _take(self, n: int) -> tuple[np.ndarray, list]:
         """The next n samples and the IMU frames that fall before their end."""
         if len(self._samples) < n:
-            samples, frames = self.op.advance(self._chunk)
-            self._samples = np.concatenate([self._samples, samples])
-            self._frames.extend(frames)
+            self._refill()
         block, self._samples = self._samples[:n], self._samples[n:]
         end = self.emitted + n
         frames = []
@@ -186,6 +189,8 @@ class SyntheticSource:
             for fr in frames:
                 yield from self._imu(fr)
                 yield from self._cue(fr)
+        if len(self._samples) < bs:  # the next chunk is made once this wake-up's blocks have left,
+            self._refill()  # not between a block's last sample and its send (~1 ms every 50 ms)
 
     def _cues_skipped(self, start: int, end: int) -> Iterator[Out]:
         """The calibration cues that fell in samples a skip dropped, sent now: a little late, but
