@@ -5,7 +5,8 @@ Q(x − x_d)² + R u² + R_d Δu² + w0·max(x − x_d, 0) (the overshoot term i
 the problem stays a QP); constraints: u within the stroke and every predicted step within the
 cylinder's rated speed. The matrix is fixed, each solve only updates vectors and starts from the
 last one. Two solvers (`MPC_SOLVERS`): "exact", DAQP's dual active-set method, which ends on the
-QP's exact optimum in a handful of steps (~10 µs here); "osqp", the ADMM solver used until
+QP's exact optimum in a handful of steps (~30 µs a solve here, most of it the Python around
+DAQP); "osqp", the ADMM solver used until
 2026-12-22 (~250 iterations, ~0.3 ms, u within ~5e-4 mm of the optimum), kept so that the figures
 measured with it stay reproducible.
 """
