@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -9,6 +10,9 @@ import numpy as np
 from common.clock import now_ns
 
 RECENT_TICKS = 4096  # the window the work-time percentiles are taken over
+# an input that arrives nearer its tick than this is taken by the tick: an early step that ran
+# on past the deadline would make the tick late (an overrun) for a gain of under this much
+WAKE_MARGIN_NS = 250_000
 
 
 class RateLoop:
@@ -22,6 +26,10 @@ class RateLoop:
     longer than a period (`overruns_work`: make the step cheaper), or the OS woke the loop so late
     that the rest of the period was too short (the remainder: a loaded machine, or a priority).
     The work time of the last RECENT_TICKS steps is kept for its percentiles.
+
+    A loop whose inputs must not wait for its tick passes `sleep` an event its input callbacks
+    set: the caller then steps at once, between ticks, and the schedule stays as it was
+    (`early_wakes` counts these steps; the ticks and overruns are the schedule's alone).
     """
 
     def __init__(self, rate_hz: float, anchor_ns: int | None = None) -> None:
@@ -37,6 +45,7 @@ class RateLoop:
         self.tick = 0
         self.overruns = 0
         self.overruns_work = 0
+        self.early_wakes = 0
         self.late_ns_max = 0
         self._jitter_sum_ns = 0
         self._woke_ns = now
@@ -47,8 +56,11 @@ class RateLoop:
     def next_deadline_ns(self) -> int:
         return self.start_ns + (self.tick + 1) * self.period_ns
 
-    def sleep(self) -> int:
-        """Wait for the next deadline; return the number of ticks skipped (0 when on time)."""
+    def sleep(self, wake: threading.Event | None = None) -> int:
+        """Wait for the next deadline, or until `wake` is set more than WAKE_MARGIN_NS before it
+        (then return 0 at once, the tick still to come); return the ticks skipped (0 when on
+        time). `wake` is cleared before the caller steps: an input set after that wakes the next
+        call."""
         deadline = self.next_deadline_ns
         now = now_ns()
         work = now - self._woke_ns
@@ -62,8 +74,19 @@ class RateLoop:
                 self.overruns_work += 1
             self.tick += skipped
             deadline = self.next_deadline_ns
-        else:
+        elif wake is None:
             time.sleep((deadline - now) / 1e9)
+        else:
+            if wake.wait((deadline - now) / 1e9):
+                left = deadline - now_ns()
+                if left > WAKE_MARGIN_NS:
+                    wake.clear()
+                    self.early_wakes += 1
+                    self._woke_ns = now_ns()
+                    return 0
+                if left > 0:
+                    time.sleep(left / 1e9)
+            wake.clear()
         self._woke_ns = now_ns()
         late = self._woke_ns - deadline
         if late > 0:

@@ -73,6 +73,12 @@ class Service(Generic[C]):
         them where its blocks become due. None: ticks fall where the loop happens to start."""
         return None
 
+    def wake_event(self) -> threading.Event | None:
+        """An event, asked after start(), that the service's input callbacks set when an input
+        must not wait for the next tick: the loop then steps at once (RateLoop.sleep). None: the
+        loop steps on its ticks only."""
+        return None
+
     def start(self) -> None:
         """Declare publishers, subscribers and ctl endpoints."""
 
@@ -101,6 +107,7 @@ class Runner:
         self.stop_event = stop
         self.started_ns = now_ns()
         self.loop = RateLoop(service.loop_rate_hz(), service.loop_anchor_ns())
+        self._wake = service.wake_event()
         bus = service.bus
         self._health = bus.publisher(streams.HEALTH.at(service.name))
         bus.answer("status", lambda _req: msgspec.to_builtins(self.health()))
@@ -120,6 +127,7 @@ class Runner:
         counters["ticks"] = self.loop.tick  # the overruns' base (skipped ticks included)
         counters["overruns"] = self.loop.overruns
         counters["overruns_work"] = self.loop.overruns_work
+        counters["early_wakes"] = self.loop.early_wakes  # steps between ticks, for an input
         work_p50, work_p99 = self.loop.work_us(50, 99)
         gauges = {
             "loop_rate_hz": self.loop.tick / max((now_ns() - self.loop.start_ns) / 1e9, 1e-9),
@@ -158,7 +166,7 @@ class Runner:
         reporter.start()
         while not (self.stop_event.is_set() or svc.finished):
             svc.step(now_ns())
-            self.loop.sleep()
+            self.loop.sleep(self._wake)
         done.set()
         reporter.join(2.0)
         self._health.put(self.health(status="stopping"))

@@ -51,8 +51,9 @@ class UpConfig(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
     backoff_max_s: float = 8.0
     stop_timeout_s: float = 5.0
     start_timeout_s: float = 10.0  # each child must show its liveliness token before the next starts
-    # before any service starts: this machine's floor for a 1 kHz loop (`myolink bench loop`), so
-    # the robot's overrun rate is judged against the floor of the same run; 0 skips it
+    # before any service starts: this machine's floor for a loop ticking as the robot's does
+    # (`myolink bench loop` at its tick rate and wake-up hints), so the robot's overrun rate is
+    # judged against the floor of the same run; 0 skips it
     floor_s: float = 5.0
     floor_work_us: float = 130.0  # busy work per tick, about the robot's step
 
@@ -404,6 +405,16 @@ class Supervisor:
         }
 
 
+def _robot_loop(tree: dict[str, Any]) -> tuple[float, Any]:
+    """The robot's tick rate and its config (for its wake-up hints), from the registry: the
+    service says how fast it ticks (RobotService.loop_rate_hz), common/ does not know."""
+    from common.registry import load_service
+
+    cls = load_service("robot")
+    config = section(tree, "robot", cls.config_type)
+    return cls(config, None).loop_rate_hz(), config
+
+
 def run_up(
     tree: dict,
     config_path: str | None,
@@ -426,9 +437,8 @@ def run_up(
     if up.floor_s > 0:  # while nothing of ours runs yet
         from common.bench.loop import run_loop_bench
 
-        robot = tree.get("robot", {})  # the floor of a loop scheduled as the robot's is
-        floor = run_loop_bench(1000.0, up.floor_work_us, up.floor_s, 0, float(robot.get("slice_us", 0)),
-                               float(robot.get("timer_slack_us", 0)))  # fmt: skip
+        rate_hz, robot = _robot_loop(tree)  # the floor of a loop scheduled as the robot's is
+        floor = run_loop_bench(rate_hz, up.floor_work_us, up.floor_s, 0, robot.slice_us, robot.timer_slack_us)
     with Supervisor(tree, config_path, overrides, events_path=events_path) as sup:
         bar = tqdm(
             total=duration_s or None,

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import threading
 import time
 
 from common.rate import RateLoop
@@ -45,3 +46,29 @@ def test_an_anchored_loop_puts_its_deadlines_on_the_anchor_grid_within_a_period(
         assert 0 < loop.next_deadline_ns - time.monotonic_ns() <= loop.period_ns
         loop.sleep()
         assert loop.overruns == 0
+
+
+def test_a_wake_event_ends_the_sleep_early_without_moving_the_schedule():
+    loop = RateLoop(50.0)  # 20 ms
+    loop.sleep()
+    wake = threading.Event()
+    threading.Timer(0.004, wake.set).start()
+    t0 = time.monotonic_ns()
+    deadline = loop.next_deadline_ns
+    assert loop.sleep(wake) == 0
+    assert time.monotonic_ns() < deadline, "woken by the event, well before the tick"
+    assert time.monotonic_ns() - t0 >= 3_000_000 and not wake.is_set()
+    assert loop.early_wakes == 1 and loop.tick == 1 and loop.next_deadline_ns == deadline
+    loop.sleep(wake)  # nothing set: sleeps to the tick
+    assert time.monotonic_ns() >= deadline and loop.tick == 2 and loop.overruns == 0
+
+
+def test_an_input_set_just_before_the_tick_is_left_to_the_tick():
+    loop = RateLoop(50.0)  # 20 ms
+    loop.sleep()
+    wake = threading.Event()
+    deadline = loop.next_deadline_ns
+    threading.Timer(max(deadline - time.monotonic_ns() - 100_000, 0) / 1e9, wake.set).start()
+    loop.sleep(wake)  # set 0.1 ms before the tick, inside WAKE_MARGIN_NS
+    assert time.monotonic_ns() >= deadline
+    assert loop.early_wakes == 0 and loop.tick == 2 and not wake.is_set()

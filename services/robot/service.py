@@ -27,6 +27,9 @@ from services.robot.sim import RobotSim
 
 COMMAND_SPEED_SHARE = 0.8  # of each joint's velocity limit, for the rate-limited command
 MAX_CATCH_UP = 5  # physics steps per tick at most; beyond that, time is dropped (and counted)
+# steps the physics may run ahead of wall time to take an input at once: the joint target and
+# the intent of one sEMG block arrive within a step of each other, the second needs a step too
+MAX_AHEAD = 2
 
 
 class RobotService(Service[RobotConfig]):
@@ -55,8 +58,8 @@ class RobotService(Service[RobotConfig]):
         self.gesture = "open"
         self.arm_mode = self.hand_mode = "hold"
         self._steps_per_state = max(1, round(self.config.rate_hz / self.config.state_rate_hz))
-        # physics steps owed before a wake-up with nothing new steps them
-        self._batch = self.config.steps_per_wake if self.config.express_inputs else 1
+        # set by the input callbacks with express_inputs: the loop steps at once, between its ticks
+        self._wake = threading.Event() if self.config.express_inputs else None
         self._states_per_scene = max(1, round(self.config.state_rate_hz / self.config.scene_rate_hz))
         self._states_per_round = max(1, round(self.config.assistant_round_s * self.config.state_rate_hz))
         self._rules = self.config.assistant_rules()
@@ -82,27 +85,36 @@ class RobotService(Service[RobotConfig]):
     def _on_target(self, msg: JointTarget) -> None:
         with self._lock:
             self._target, self._target_new = msg, True
+        if self._wake is not None:
+            self._wake.set()
 
     def _on_intent(self, msg: HandIntent) -> None:
         with self._lock:
             self._intent, self._intent_new = msg, True
+        if self._wake is not None:
+            self._wake.set()
+
+    def wake_event(self) -> threading.Event | None:
+        return self._wake
 
     # -- the loop: 1 ms physics, stepped steps_per_wake at a time ------------------------------
     def loop_rate_hz(self) -> float:
-        c = self.config
-        return c.rate_hz if c.express_inputs else c.rate_hz / c.steps_per_wake
+        return self.config.rate_hz / self.config.steps_per_wake
 
     def step(self, now: int) -> None:
         """Run as many 1 ms physics steps as wall time asks for (at most MAX_CATCH_UP), so the
-        simulation keeps real time even when the OS delays a wake-up on a loaded machine. With
-        `express_inputs` the loop wakes every step but steps only once a batch is owed, or at
-        once when a new input waits (read without the lock: a stale False costs one step's wait)."""
+        simulation keeps real time even when the OS delays a wake-up on a loaded machine. The
+        loop ticks every `steps_per_wake` steps; with `express_inputs` a new input wakes it at
+        once (`wake_event`) and steps the physics on with it, up to MAX_AHEAD steps ahead of wall
+        time (read without the lock: a stale False leaves it to the next tick)."""
         due = int((now - self._started_ns) / (self.sim.dt * 1e9)) - self._step_count
         if due > MAX_CATCH_UP:
             self.bus.counters.add("sim_steps_dropped", due - MAX_CATCH_UP)
             self._step_count += due - MAX_CATCH_UP
             due = MAX_CATCH_UP
-        if due <= 0 or (due < self._batch and not (self._target_new or self._intent_new)):
+        if (self._target_new or self._intent_new) and due > -MAX_AHEAD:
+            due = max(due, 1)
+        if due <= 0:
             return
         # a late wake-up steps all it owes at once: catching up in wake-sized pieces
         self._advance(now, due)  # cost CPU a loaded machine did not have (docs/results.md)

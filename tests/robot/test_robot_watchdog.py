@@ -99,24 +99,44 @@ def test_a_far_target_is_reached_without_any_joint_passing_its_velocity_limit(ro
     assert np.abs(robot.sim.q - far).max() < np.radians(1.0), "and it got there"
 
 
-def test_with_express_inputs_a_new_intent_is_taken_at_the_next_1_ms_step_not_the_next_batch(robot):
-    """The loop wakes every 1 ms; idle, it steps the physics two steps at a time (as the 500 Hz
-    loop without express inputs does); a new intent is taken at the very next wake-up."""
-    assert robot.loop_rate_hz() == 1000.0
-    assert RobotService(RobotConfig(express_inputs=False), FakeBus(service="robot")).loop_rate_hz() == 500.0
+def test_with_express_inputs_a_new_input_wakes_the_loop_and_is_taken_at_once_not_at_the_next_tick(robot):
+    """The loop ticks every 2 ms (two physics steps a tick); a new intent or joint target sets
+    its wake-up event and the step it arrives in runs with it, at most MAX_AHEAD steps ahead of
+    wall time; the next tick steps only what wall time still owes."""
+    assert robot.loop_rate_hz() == 500.0
+    plain = RobotService(RobotConfig(express_inputs=False), FakeBus(service="robot"))
+    plain.start()
+    assert plain.loop_rate_hz() == 500.0 and plain.wake_event() is None
+    plain.stop()
+    wake = robot.wake_event()
     clock = robot.bus.clock
     run_steps(robot, 0.1)
     stepped = []
-    for _ in range(20):
+    for _ in range(10):
         before = robot._step_count
-        robot.step(clock.advance(0.001))
+        robot.step(clock.advance(0.002))
         stepped.append(robot._step_count - before)
-    assert stepped in ([0, 2] * 10, [2, 0] * 10), stepped
-    if stepped[-1] == 0:  # complete the batch: the intent arrives 1 ms before the next is due
-        robot.step(clock.advance(0.001))
+    assert stepped == [2] * 10 and not wake.is_set()
+    clock.advance(0.0005)  # half a step after the tick: an intent arrives
     robot.bus.inject(streams.HAND_INTENT, HandIntent(gesture="power", force_n=5.0))
-    sent = clock()
+    assert wake.is_set()
     before = robot._step_count
-    robot.step(clock.advance(0.001))
+    robot.step(clock())
     assert robot._step_count - before == 1 and robot._applied_intent is not None
-    assert robot._hand_applied_ns - sent <= 1_000_000
+    assert robot._hand_applied_ns == clock()
+    # the joint target of the same block, a little later in the same step: one more step ahead
+    clock.advance(0.0002)
+    robot.bus.inject(streams.JOINT_TARGET, JointTarget(joint_rad=robot.sim.q.tolist()))
+    robot.step(clock())
+    assert robot._step_count - before == 2 and robot._applied_arm is not None
+    # a third input in that step waits for the tick: the physics is MAX_AHEAD steps ahead
+    robot.bus.inject(streams.HAND_INTENT, HandIntent(gesture="power", force_n=6.0))
+    robot.step(clock())
+    assert robot._step_count - before == 2
+    # the tick: wall time has reached the steps already taken, the waiting intent takes one more
+    robot.step(clock.advance(0.0013))
+    assert robot._step_count - before == 3
+    robot.step(clock.advance(0.002))  # the next tick steps only what wall time still owes
+    assert robot._step_count - before == 4 and robot._step_count * 1_000_000 == clock() - robot._started_ns
+    robot.step(clock.advance(0.002))
+    assert robot._step_count - before == 6  # on wall time: two steps a tick
