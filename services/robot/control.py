@@ -102,13 +102,18 @@ class CrushGuard:
         return bool(over.any())
 
 
-def step_posture(ref: np.ndarray, target: np.ndarray, max_step_rad: float) -> np.ndarray:
+def step_posture(ref: np.ndarray, target: np.ndarray, max_step_rad: float,
+                 held: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """The finger posture reference one step on towards the gesture's preset, on a straight line
     in joint space, its farthest joint moving `max_step_rad`: every finger arrives together (a
     thumb that arrived first pushed the cube off before the index met it). A gesture change used
     to jump the target (open → power: 1.3 rad); the posture spring then drove each finger at its
-    torque limit into the object at ~3 rad/s (docs/services.md, "Robot")."""
+    torque limit into the object at ~3 rad/s (docs/services.md, "Robot"). `held` (per joint):
+    joints that stay where their reference is (a finger that touches before the others)."""
     delta = target - ref
+    if held is not None:
+        delta = np.where(held, 0.0, delta)
+        target = ref + delta
     far = float(np.abs(delta).max())
     return target.copy() if far <= max_step_rad else ref + delta * (max_step_rad / far)
 

@@ -12,9 +12,12 @@ import numpy as np
 from common.world.blocks import BoxAndBlocks
 from services.robot.assistant import AssistantRules, needs_reset
 from services.robot.control import (
+    ACTIVE_MASK,
     FINGER_RATE_RAD_S,
+    NO_FINGER,
     POSTURES,
     TORQUE_LIM,
+    TOUCH_N,
     CrushGuard,
     GraspForceLoop,
     Reference,
@@ -217,7 +220,12 @@ class RobotSim:
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
         if gesture != self._posture_of:  # on its way to this gesture's preset until it arrives
             posture = POSTURES.get(gesture, POSTURES["rest"])
-            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step * nstep)
+            # a finger that touches before the others waits where it is until they touch too:
+            # closing on, its posture spring squeezed alone, and some cycles' closing peak passed
+            # 1.3 × the command (docs/results.md, 2026-12-22, "the closing peak")
+            touching = (self._touch.sum(axis=1) > TOUCH_N) & (ACTIVE_MASK.get(gesture, NO_FINGER) > 0)
+            held = np.repeat(touching, 4) if touching.any() and not self.force_loop.closed else None
+            self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step * nstep, held)
             if (self.finger_ref == posture).all():
                 self._posture_of = gesture
         push = self.force_loop.update(

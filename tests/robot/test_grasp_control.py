@@ -34,6 +34,20 @@ def test_a_gesture_change_moves_the_posture_reference_at_the_finger_rate_every_j
     assert np.allclose(mid, (POSTURES["open"] + target) / 2, atol=2 * FINGER_RATE_RAD_S * DT)
 
 
+def test_held_joints_stay_and_the_others_go_on_at_the_finger_rate():
+    ref, target = POSTURES["open"].copy(), POSTURES["power"]
+    held = np.repeat([False, False, False, True], 4)  # the thumb touched first: it waits
+    step = FINGER_RATE_RAD_S * DT
+    new = step_posture(ref, target, step, held)
+    assert np.array_equal(new[held], ref[held])
+    moved = np.abs(new - ref)[~held]
+    assert moved.max() == pytest.approx(step) and (moved > 0).sum() > 6
+    # with the thumb's joints out, the straight line is the other fingers' own: on their way
+    for _ in range(2000):
+        new = step_posture(new, target, step, held)
+    assert np.array_equal(new[~held], target[~held]) and np.array_equal(new[held], ref[held])
+
+
 def squeeze(loop: GraspForceLoop, force_n: float, seconds: float, plant: float, touching=(1, 1, 1, 1)):
     """A hand whose fingers land `plant` × their push on the object (all four touching)."""
     measured = np.zeros(4)
