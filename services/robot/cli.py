@@ -87,7 +87,8 @@ def loop_report(counters: dict, floor: dict | None) -> dict:
         "ticks": ticks,
         "overrun_rate": round(counters.get("overruns", 0) / ticks, 5) if ticks else None,
         "floor_overrun_rate": floor["overrun_rate"] if floor else None,
-        "note": "floor: `myolink bench loop` (1 kHz, fixed busy work) run by `up` before the services start",
+        "note": "floor: `myolink bench loop` at the robot's tick rate (rate_hz / steps_per_wake), "
+        "fixed busy work, run by `up` before the services start; ticks and overruns are the robot loop's",
     }
 
 
