@@ -33,7 +33,12 @@ POSTURES = {  # spread, proximal, medial, distal per finger (index, middle, ring
     "open": np.array([0.0] * 12 + [0.0, -0.2, 0.0, 0.0]),  # thumb lifted clear of the object
     "rest": np.tile([0.0, 0.3, 0.3, 0.2], 4),
     "power": np.array([0.0, 1.3, 1.3, 1.0] * 3 + [0.0, 1.2, 1.0, 0.8]),
-    "pinch": np.array([-0.092, 0.293, 0.691, 0.848] + [0.0] * 8 + [-0.174, -0.2, 0.112, 0.401]),
+    # pinch: on the straight joint path from "open", the index and thumb tips meet the cube's faces
+    # on its middle and square to them (3 mm, 5° off at first contact), and press 1 mm into each
+    # at the preset. The preset before (-0.092, 0.293, 0.691, 0.848 / -0.174, -0.2, 0.112, 0.401)
+    # met them 7-8 mm off and 15° tilted: the cube slid and was squeezed out in one cycle of nine
+    # (docs/results.md, 2026-12-22, "the cube in cycle 4").
+    "pinch": np.array([-0.096, 0.244, 0.728, 0.902] + [0.0] * 8 + [-0.174, -0.2, 0.067, 0.43]),
 }
 ACTIVE = {"power": FINGERS, "pinch": ("index", "thumb"), "open": (), "rest": ()}
 GRASP_KP = (
