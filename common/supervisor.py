@@ -405,14 +405,17 @@ class Supervisor:
         }
 
 
-def _robot_loop(tree: dict[str, Any]) -> tuple[float, Any]:
-    """The robot's tick rate and its config (for its wake-up hints), from the registry: the
-    service says how fast it ticks (RobotService.loop_rate_hz), common/ does not know."""
-    from common.registry import load_service
+def _robot_loop(tree: dict[str, Any]) -> tuple[float, float, float]:
+    """The robot's tick rate and wake-up hints (slice_us, timer_slack_us), from the registry: the
+    service says how fast it ticks (RobotService.loop_rate_hz), common/ does not know. Without a
+    robot service installed: a plain 1 kHz loop."""
+    from common.registry import load_service, service_names
 
+    if "robot" not in service_names():
+        return 1000.0, 0.0, 0.0
     cls = load_service("robot")
     config = section(tree, "robot", cls.config_type)
-    return cls(config, None).loop_rate_hz(), config
+    return cls(config, None).loop_rate_hz(), config.slice_us, config.timer_slack_us  # no bus: rate only
 
 
 def run_up(
@@ -437,8 +440,8 @@ def run_up(
     if up.floor_s > 0:  # while nothing of ours runs yet
         from common.bench.loop import run_loop_bench
 
-        rate_hz, robot = _robot_loop(tree)  # the floor of a loop scheduled as the robot's is
-        floor = run_loop_bench(rate_hz, up.floor_work_us, up.floor_s, 0, robot.slice_us, robot.timer_slack_us)
+        rate_hz, slice_us, slack_us = _robot_loop(tree)  # the floor of a loop scheduled as the robot's
+        floor = run_loop_bench(rate_hz, up.floor_work_us, up.floor_s, 0, slice_us, slack_us)
     with Supervisor(tree, config_path, overrides, events_path=events_path) as sup:
         bar = tqdm(
             total=duration_s or None,

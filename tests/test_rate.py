@@ -72,3 +72,10 @@ def test_an_input_set_just_before_the_tick_is_left_to_the_tick():
     loop.sleep(wake)  # set 0.1 ms before the tick, inside WAKE_MARGIN_NS
     assert time.monotonic_ns() >= deadline
     assert loop.early_wakes == 0 and loop.tick == 2 and not wake.is_set()
+
+
+def test_up_measures_its_loop_floor_at_the_robots_own_tick_rate_and_hints():
+    from common.supervisor import _robot_loop
+
+    assert _robot_loop({}) == (500.0, 0.0, 0.0)  # 1 kHz physics, two steps a tick
+    assert _robot_loop({"robot": {"steps_per_wake": 4, "slice_us": 100.0}}) == (250.0, 100.0, 0.0)
