@@ -218,19 +218,18 @@ class RobotSim:
                 mujoco.mj_jacSite(self.model, d, self._jac, None, self._tip_sites[i])
                 self._tip_jac[i] = self._jac[:, cols]
         centre = self._site_xpos[self.centre_site.get(gesture, self.centre_site["power"])]
+        touch_n = self._touch.sum(axis=1)  # each finger's measured force, as of the last step
         if gesture != self._posture_of:  # on its way to this gesture's preset until it arrives
             posture = POSTURES.get(gesture, POSTURES["rest"])
             # a finger that touches before the others waits where it is until they touch too:
             # closing on, its posture spring squeezed alone, and some cycles' closing peak passed
             # 1.3 × the command (docs/results.md, 2026-12-22, "the closing peak")
-            touching = (self._touch.sum(axis=1) > TOUCH_N) & (ACTIVE_MASK.get(gesture, NO_FINGER) > 0)
+            touching = (touch_n > TOUCH_N) & (ACTIVE_MASK.get(gesture, NO_FINGER) > 0)
             held = np.repeat(touching, 4) if touching.any() and not self.force_loop.closed else None
             self.finger_ref = step_posture(self.finger_ref, posture, self._finger_step * nstep, held)
             if (self.finger_ref == posture).all():
                 self._posture_of = gesture
-        push = self.force_loop.update(
-            gesture, force_n, self._touch.sum(axis=1), dt, self._posture_of == gesture
-        )
+        push = self.force_loop.update(gesture, force_n, touch_n, dt, self._posture_of == gesture)
         self._hand_ctrl[:], gain = hand_servo(
             gesture, force_n, self._tip_jac, self._site_xpos[self._tip_sites], centre,
             self.crush_guard.scale, self.finger_ref, push, self.force_loop.spring_share,
