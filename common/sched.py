@@ -129,3 +129,18 @@ def thread_slice_ns(tid: int | None = None) -> int | None:
     except OSError:
         return None
     return None
+
+
+def set_loop_sched(realtime_priority: int, slice_us: float, timer_slack_us: float, log: logging.Logger,
+                   calling_thread_only: bool = False) -> bool:  # fmt: skip
+    """A service loop's scheduling as its config asks, the same for `bench loop` (whose floor is
+    that of such a loop): SCHED_FIFO if a priority is given, else the slice hint; then the timer
+    slack. False only when a realtime priority was asked for and refused."""
+    realtime = True
+    if realtime_priority > 0:
+        realtime = set_realtime(realtime_priority, log)
+    elif slice_us > 0:
+        set_slice(slice_us, log, calling_thread_only)
+    if timer_slack_us > 0:
+        set_timer_slack(timer_slack_us, log)
+    return realtime

@@ -23,7 +23,7 @@ from common.config import section
 from common.faults import FaultSpec
 from common.messages import Health, LogRecord
 from common.rate import RateLoop
-from common.sched import set_cpus, set_nice, set_realtime, set_slice, set_timer_slack
+from common.sched import set_cpus, set_loop_sched, set_nice
 
 HEALTH_PERIOD_NS = 500_000_000
 
@@ -155,12 +155,7 @@ class Runner:
             set_cpus(svc.config.cpus, svc.log)
         if svc.config.nice:
             set_nice(svc.config.nice, svc.log)
-        if svc.config.realtime_priority > 0:
-            set_realtime(svc.config.realtime_priority, svc.log)
-        elif svc.config.slice_us > 0:
-            set_slice(svc.config.slice_us, svc.log)
-        if svc.config.timer_slack_us > 0:
-            set_timer_slack(svc.config.timer_slack_us, svc.log)
+        set_loop_sched(svc.config.realtime_priority, svc.config.slice_us, svc.config.timer_slack_us, svc.log)
         done = threading.Event()
         reporter = threading.Thread(target=self._report_health, args=(done,), name="health", daemon=True)
         reporter.start()

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from common.rate import RateLoop
-from common.sched import set_realtime, set_slice, set_timer_slack
+from common.sched import set_loop_sched
 from common.stats import summary
 
 
@@ -51,13 +51,8 @@ def run_loop_bench(rate_hz: float = 1000.0, work_us: float = 100.0, seconds: flo
 def _bench(rate_hz: float, work_us: float, seconds: float, realtime_priority: int, slice_us: float,
            timer_slack_us: float) -> dict:  # fmt: skip
     log = logging.getLogger("myolink.bench")
-    if realtime_priority > 0:
-        if not set_realtime(realtime_priority, log):
-            raise SystemExit("realtime priority refused (needs root or CAP_SYS_NICE)")
-    elif slice_us > 0:
-        set_slice(slice_us, log, calling_thread_only=True)
-    if timer_slack_us > 0:
-        set_timer_slack(timer_slack_us, log)
+    if not set_loop_sched(realtime_priority, slice_us, timer_slack_us, log, calling_thread_only=True):
+        raise SystemExit("realtime priority refused (needs root or CAP_SYS_NICE)")
     loop = RateLoop(rate_hz)
     late_us = []
     end_ns = loop.start_ns + int(seconds * 1e9)

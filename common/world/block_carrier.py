@@ -83,12 +83,10 @@ class BlockCarrier:
         self.step_since_s = 0.0
         self.tries: dict[str, int] = {}
         self.given_up: set[str] = set()
-        self.carries = 0
         self._released_s: float | None = None
 
     def _plan(self, objects: dict[str, np.ndarray], q_seen: np.ndarray) -> bool:
-        skip = self.given_up
-        name = next_block(objects, self.box, skip)
+        name = next_block(objects, self.box, self.given_up)
         if name is None:
             return False
         seen = objects[name] + self.cfg.perception_noise_m * self._rng.standard_normal(3)
@@ -135,7 +133,6 @@ class BlockCarrier:
             if now_s - self._released_s < self.cfg.look_s:
                 return None
             if self.block is not None and self.box.far_side(objects.get(self.block, np.zeros(3))):
-                self.carries += 1
                 self.given_up.add(self.block)
             self._released_s = None
         if not self._plan(objects, q_seen):

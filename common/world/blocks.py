@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from common.kinematics import solve_site
+from common.rotations import exp_so3
 
 
 @dataclass(frozen=True)
@@ -157,10 +158,8 @@ def carry_config(box: BoxAndBlocks) -> CarryConfig:
 
 def carry_palm(pinch_palm: np.ndarray, cfg: CarryConfig) -> np.ndarray:
     """The palm's rotation on a carry: the main job's pinch palm, pitched by `palm_pitch_rad`
-    about its own z (the pinch line; Rodrigues' formula)."""
-    k, t = pinch_palm[:, 2], cfg.palm_pitch_rad
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return (np.eye(3) + np.sin(t) * kx + (1 - np.cos(t)) * kx @ kx) @ pinch_palm
+    about its own z (the pinch line)."""
+    return exp_so3(cfg.palm_pitch_rad * pinch_palm[:, 2]) @ pinch_palm
 
 
 @dataclass(frozen=True)

@@ -150,12 +150,11 @@ def drive_carries(box: BoxAndBlocks, force_n: float = 5.0, move_s: float = 1.0) 
     palm = carry_palm(site_pose(reach_posture("pinch_reach"))[1], cfg)
 
     def move(q0: np.ndarray, q1: np.ndarray, duration_s: float, gesture: str, force: float) -> float:
-        n, lag = max(1, round(duration_s * 500)), 0.0
+        n = max(1, round(duration_s * 500))
         for k in range(n):
             sim.advance(q0 + (q1 - q0) * float(min_jerk(np.array([(k + 1) / n]))[0]), np.zeros(7), gesture,
                         force, nstep=2)  # fmt: skip
-            lag = max(lag, float(np.abs(sim.q - q1).max()) if k == n - 1 else lag)
-        return lag
+        return float(np.abs(sim.q - q1).max())  # how far the arm lags its goal at the end
 
     q = np.asarray(HOME_POSTURE_RAD)
     move(sim.q, q, 2.0, "open", 0.0)

@@ -160,13 +160,14 @@ class TrialsService(Service[TrialsConfig]):
             self._publish(msgspec.structs.replace(m, header=Header(stamp_ns=now)))
 
     def stop(self) -> None:
-        rows = list(self.rows)
-        if self._trial is not None:  # cut off by the end of the run: listed, not counted
-            rows.append(self._trial.row() | {"unfinished": True})
-        result = {"task": self.config.task, "metrics": summarise(self.config.task, rows), "rows": rows,
-                  "config": {"warmup_s": self.config.warmup_s, "seed": self.config.seed}}  # fmt: skip
         if self._bbt is not None:
             result = self._bbt_result(cut_off=self._trial is not None)
+        else:
+            rows = list(self.rows)
+            if self._trial is not None:  # cut off by the end of the run: listed, not counted
+                rows.append(self._trial.row() | {"unfinished": True})
+            result = {"task": self.config.task, "metrics": summarise(self.config.task, rows), "rows": rows,
+                      "config": {"warmup_s": self.config.warmup_s, "seed": self.config.seed}}  # fmt: skip
         if self.config.out:
             path = Path(self.config.out)
             path.parent.mkdir(parents=True, exist_ok=True)
